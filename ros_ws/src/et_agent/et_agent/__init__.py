@@ -1,0 +1,1 @@
+"""ROS 2 agent node(s) running et_core policies."""

@@ -1,0 +1,121 @@
+"""Scripted controllers that show each task is solvable before anything is learned.
+
+They read the simulator's true state (privileged, no communication) and request nothing
+(c = d = -1), so their communication cost is whatever the env's fixed schedule gives.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from et_core.envs.base import TaskEnv
+from et_core.envs.pushing import PushingEnv
+from et_core.envs.transport import TransportEnv
+from et_core.geometry import wrap_angle
+
+
+def _with_silent_comm(env: TaskEnv, u: torch.Tensor) -> torch.Tensor:
+    comm = -torch.ones(
+        env.batch_size,
+        env.num_agents,
+        env.num_agents + env.num_fields,
+        device=env.device,
+        dtype=env.dtype,
+    )
+    return torch.cat([u, comm], dim=-1)
+
+
+def transport_heuristic(
+    env: TransportEnv, stiffness: float = 10.0, damping: float = 5.0
+) -> torch.Tensor:
+    """PD force control of the payload shared equally by the agents, plus friction feed-forward.
+
+    Every agent applies the same world force, so the net torque about the centre is zero for
+    evenly spaced attachments. Returns ``(B, N, A)`` actions.
+    """
+    cfg = env.config
+    error = env.goal() - env.payload_position()
+    desired = cfg.payload.mass_kg * (stiffness * error - damping * env.velocity)
+    norm = torch.linalg.vector_norm(desired, dim=-1, keepdim=True)
+    friction = cfg.payload.friction_coefficient * cfg.payload.mass_kg * cfg.gravity_mps2
+    # Feed-forward the Coulomb friction along the desired direction, faded out near the goal.
+    fade = torch.clamp(torch.linalg.vector_norm(error, dim=-1, keepdim=True) / 0.05, max=1.0)
+    total = desired + desired / torch.clamp(norm, min=1e-9) * friction * fade
+    u = (total / env.num_agents).unsqueeze(1).expand(-1, env.num_agents, -1)
+    return _with_silent_comm(env, env.clamp_control(u))
+
+
+def pushing_heuristic(
+    env: PushingEnv,
+    lateral_spacing_m: float = 0.17,
+    push_lead_m: float = 0.6,
+    stop_distance_m: float = 0.05,
+    lateral_gain: float = 3.0,
+) -> torch.Tensor:
+    """Go behind the payload (as seen from the goal), then push through it toward the goal.
+
+    Robot i keeps a lateral slot ``(i - (N-1)/2) * lateral_spacing_m`` across the payload-to-goal
+    line. It pushes while it is behind the payload in its slot and stages behind it otherwise;
+    it slows down as the payload nears the goal. Returns ``(B, N, A)`` actions.
+    """
+    cfg = env.config
+    robots = cfg.robots
+    n = env.num_agents
+    # Push along the start -> goal course, turning toward the course line in proportion to the
+    # lateral error (steering through a point on the far side of the goal would hardly correct it).
+    start = torch.tensor(cfg.episode.payload_position_m, device=env.device, dtype=env.dtype)
+    course = env.goal() - start
+    course = course / torch.clamp(torch.linalg.vector_norm(course, dim=-1, keepdim=True), min=1e-9)
+    to_goal = env.goal() - env.position
+    remaining = (to_goal * course).sum(-1, keepdim=True)  # (B, 1) along the course [m]
+    aim = course + lateral_gain * (to_goal - remaining * course)
+    g = aim / torch.clamp(torch.linalg.vector_norm(aim, dim=-1, keepdim=True), min=1e-9)
+    g_perp = torch.stack([-g[:, 1], g[:, 0]], dim=-1)
+    slots = (torch.arange(n, device=env.device, dtype=env.dtype) - (n - 1) / 2) * lateral_spacing_m
+    rel = env.robot_position - env.position.unsqueeze(1)
+    along = (rel * g.unsqueeze(1)).sum(-1)
+    lateral = (rel * g_perp.unsqueeze(1)).sum(-1)
+    half_diagonal = cfg.payload.side_m / math.sqrt(2)
+    # Loose thresholds: a robot pressing on a rotated face sits well inside the nominal offsets.
+    behind = along < -0.3 * cfg.payload.side_m
+    in_slot = (lateral - slots).abs() < 0.15
+    pushing = behind & in_slot
+    staging_along = -(half_diagonal + robots.radius_m + 0.1)
+    lead = torch.where(
+        pushing, torch.full_like(along, push_lead_m), torch.full_like(along, staging_along)
+    )
+    target = (
+        env.position.unsqueeze(1)
+        + g.unsqueeze(1) * lead.unsqueeze(-1)
+        + g_perp.unsqueeze(1) * slots.view(1, n, 1)
+    )
+    delta = target - env.robot_position
+    heading_error = wrap_angle(torch.atan2(delta[..., 1], delta[..., 0]) - env.robot_yaw)
+    omega = torch.clamp(
+        2.0 * heading_error, -robots.max_turn_rate_radps, robots.max_turn_rate_radps
+    )
+    # Slow down over the last 0.5 m; stop once the payload is within stop_distance_m of the goal
+    # along the course (pushers cannot pull it back).
+    speed_scale = torch.clamp((remaining - stop_distance_m) / 0.5, min=0.0, max=1.0)
+    stage_distance = torch.linalg.vector_norm(delta, dim=-1)
+    speed = torch.where(
+        pushing,
+        robots.max_speed_mps * speed_scale,
+        torch.clamp(stage_distance, max=robots.max_speed_mps),
+    )
+    speed = speed * torch.clamp(torch.cos(heading_error), min=0.0)
+    u = torch.stack([speed, omega], dim=-1)
+    # Close enough: everybody stops rather than re-staging around a payload at rest.
+    u = torch.where(remaining.unsqueeze(-1) < stop_distance_m, torch.zeros_like(u), u)
+    return _with_silent_comm(env, env.clamp_control(u))
+
+
+def heuristic_for(env: TaskEnv):
+    """The scripted controller of an env's task, as a ``(obs, env) -> actions`` policy."""
+    if isinstance(env, PushingEnv):
+        return lambda obs, e: pushing_heuristic(e)
+    if isinstance(env, TransportEnv):
+        return lambda obs, e: transport_heuristic(e)
+    raise TypeError(f"no heuristic for {type(env).__name__}")
