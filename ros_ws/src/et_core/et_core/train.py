@@ -1,0 +1,405 @@
+"""Train event-triggered communication and control with MADDPG.
+
+    python -m et_core.train --task pushing --comm-mode event --seed 0 --out runs/pushing-event-s0
+
+B episodes run in parallel in lockstep; every env step adds B transitions and runs
+``updates_per_step`` MADDPG updates. A run writes ``log.csv`` (one row per batch of episodes),
+``checkpoint.pt`` (resumable with ``--resume``) and, at the end, a policy directory ``policy/``.
+Everything random comes from ``--seed``: network initialisation (torch's global generator,
+seeded once), exploration noise and replay sampling (their own generators), and the episodes
+(seeds ``seed * TRAIN_SEED_STRIDE + episode index``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch
+from tqdm import tqdm
+
+from et_core.config import COMM_MODES, config_to_dict, load_task_config
+from et_core.envs import make_env
+from et_core.evaluate import TRAIN_SEED_STRIDE, EvalResult, evaluate
+from et_core.maddpg import MADDPG, MADDPGConfig, ReplayBuffer
+from et_core.policy import LoadedPolicy, policy_action_dim, save_policy, to_env_actions
+
+LOG_COLUMNS = (
+    "episodes",
+    "env_steps",
+    "updates",
+    "wall_s",
+    "train_performance",
+    "train_comm_cost",
+    "train_success",
+    "eval_performance",
+    "eval_comm_cost",
+    "eval_success",
+    "critic_loss",
+    "actor_loss",
+)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run."""
+
+    task: str = "pushing"
+    """Task name or YAML path."""
+    comm_mode: str = "event"
+    """event (learned c, d), or a fixed schedule: high, low, none."""
+    seed: int = 0
+    """The one seed of the run."""
+    num_envs: int = 64
+    """Episodes run in parallel (B)."""
+    total_episodes: int = 20_000
+    """Training budget in episodes."""
+    max_wall_s: float = 0.0
+    """Stop after this many seconds of training (0: no limit)."""
+    updates_per_step: int = 1
+    """MADDPG updates per parallel env step (each step adds num_envs transitions)."""
+    learning_starts: int = 20_000
+    """Transitions collected with random actions before the first update."""
+    eval_every_episodes: int = 2_000
+    """Evaluate the deterministic policy this often (0: never)."""
+    eval_episodes: int = 200
+    """Episodes per periodic evaluation (seeded, disjoint from training)."""
+    checkpoint_every_episodes: int = 2_000
+    """Write checkpoint.pt this often."""
+    stop_at_success: float = 0.0
+    """Stop early once a periodic evaluation reaches this success rate (0: never)."""
+    threads: int = 2
+    """torch intra-op threads."""
+    compile_env: bool = False
+    """torch.compile the pushing dynamics (faster at large num_envs; about a minute to compile)."""
+    task_overrides: dict[str, Any] = field(default_factory=dict)
+    """Dotted-key overrides of the task YAML (e.g. a shorter episode for smoke tests)."""
+    maddpg: MADDPGConfig = field(default_factory=MADDPGConfig)
+    """Learning hyper-parameters."""
+
+
+def task_defaults(task: str) -> dict[str, Any]:
+    """The paper's per-task batch and buffer sizes (Tables I-II)."""
+    if task == "pushing":
+        return {"batch_size": 4096, "buffer_size": 2_000_000}
+    return {"batch_size": 256, "buffer_size": 1_000_000}
+
+
+def _git_commit() -> str:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=False,
+            cwd=Path(__file__).resolve().parent,
+        )
+        return out.stdout.strip() or "unknown"
+    except OSError:
+        return "unknown"
+
+
+class Trainer:
+    """Owns the env, the learner, the replay buffer and the bookkeeping of one run."""
+
+    def __init__(self, config: TrainConfig, out_dir: str | Path) -> None:
+        if config.comm_mode not in COMM_MODES:
+            raise ValueError(f"comm_mode must be one of {COMM_MODES}, got {config.comm_mode!r}")
+        self.config = config
+        self.out_dir = Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        torch.set_num_threads(config.threads)
+        torch.manual_seed(config.seed)
+        self.task_config = load_task_config(config.task, config.task_overrides)
+        self.env = make_env(
+            self.task_config,
+            config.num_envs,
+            comm_mode=config.comm_mode,
+            compile=config.compile_env,
+        )
+        env = self.env
+        self.action_dim = policy_action_dim(env, config.comm_mode)
+        self.learner = MADDPG(
+            env.num_agents,
+            env.obs_dim,
+            env.state_dim,
+            self.action_dim,
+            env.control_dim,
+            config.maddpg,
+        )
+        self.buffer = ReplayBuffer(
+            config.maddpg.buffer_size, env.num_agents, env.obs_dim, env.state_dim, self.action_dim
+        )
+        self.noise_generator = torch.Generator().manual_seed(config.seed * 2 + 1)
+        self.sample_generator = torch.Generator().manual_seed(config.seed * 2 + 2)
+        self.episodes = 0
+        self.env_steps = 0
+        self.wall_s = 0.0
+        self.last_eval: EvalResult | None = None
+        self.losses: dict[str, float] = {"critic_loss": float("nan"), "actor_loss": float("nan")}
+
+    # ---- one batch of episodes -----------------------------------------------------------
+    def run_batch(self) -> dict[str, float]:
+        """Run ``num_envs`` episodes to the end, learning as they go; returns their metrics."""
+        cfg, env = self.config, self.env
+        seeds = [cfg.seed * TRAIN_SEED_STRIDE + self.episodes + b for b in range(cfg.num_envs)]
+        obs = env.reset(seeds)
+        state = env.full_state()
+        done = False
+        while not done:
+            if self.buffer.size < cfg.learning_starts:
+                actions = (
+                    torch.rand(
+                        env.batch_size,
+                        env.num_agents,
+                        self.action_dim,
+                        generator=self.noise_generator,
+                    )
+                    * 2
+                    - 1
+                )
+            else:
+                actions = self.learner.act(obs, self.noise_generator, explore=True)
+            result = env.step(to_env_actions(actions, env))
+            next_state = env.full_state()
+            done = result.done
+            self.buffer.add(obs, state, actions, result.reward, result.obs, next_state, done)
+            obs, state = result.obs, next_state
+            self.env_steps += env.batch_size
+            if self.buffer.size >= cfg.learning_starts:
+                for _ in range(cfg.updates_per_step):
+                    batch = self.buffer.sample(cfg.maddpg.batch_size, self.sample_generator)
+                    self.losses = self.learner.update(batch)
+        self.episodes += env.batch_size
+        return {
+            "train_performance": env.episode_performance.mean().item(),
+            "train_comm_cost": env.episode_comm_cost.double().mean().item(),
+            "train_success": env.success().float().mean().item(),
+        }
+
+    def policy(self) -> LoadedPolicy:
+        """The current deterministic policy."""
+        return LoadedPolicy(actor=self.learner.actor, metadata={"comm_mode": self.config.comm_mode})
+
+    def evaluate(self, episodes: int) -> EvalResult:
+        return evaluate(
+            self.policy(),
+            self.task_config,
+            self.config.comm_mode,
+            episodes,
+            batch_size=min(episodes, 500),
+        )
+
+    # ---- persistence ---------------------------------------------------------------------
+    def save_checkpoint(self) -> Path:
+        path = self.out_dir / "checkpoint.pt"
+        torch.save(
+            {
+                "train_config": dataclasses.asdict(self.config),
+                "learner": self.learner.state_dict(),
+                "episodes": self.episodes,
+                "env_steps": self.env_steps,
+                "wall_s": self.wall_s,
+                "noise_generator": self.noise_generator.get_state(),
+                "sample_generator": self.sample_generator.get_state(),
+                "torch_rng": torch.get_rng_state(),
+            },
+            path.with_suffix(".tmp"),
+        )
+        path.with_suffix(".tmp").replace(path)  # never leave a half-written checkpoint
+        return path
+
+    def load_checkpoint(self, path: str | Path) -> None:
+        """Restore parameters, optimisers, counters and generators. The replay buffer is not
+        checkpointed (up to 2.8 GB): a resumed run refills it before updating again."""
+        state = torch.load(path, map_location="cpu", weights_only=False)
+        saved = state["train_config"]
+        for key in ("task", "comm_mode", "seed", "num_envs"):
+            if saved[key] != getattr(self.config, key):
+                raise ValueError(
+                    f"checkpoint {path}: {key} is {saved[key]!r}, run has "
+                    f"{getattr(self.config, key)!r}"
+                )
+        self.learner.load_state_dict(state["learner"])
+        self.episodes, self.env_steps = state["episodes"], state["env_steps"]
+        self.wall_s = state["wall_s"]
+        self.noise_generator.set_state(state["noise_generator"])
+        self.sample_generator.set_state(state["sample_generator"])
+        torch.set_rng_state(state["torch_rng"])
+
+    def export_policy(self, eval_result: EvalResult | None) -> Path:
+        cfg = self.config
+        extra = {
+            "seed": cfg.seed,
+            "env_steps": self.env_steps,
+            "episodes": self.episodes,
+            "updates": self.learner.updates,
+            "wall_time_s": round(self.wall_s, 1),
+            "commit": _git_commit(),
+            "train_config": {k: v for k, v in dataclasses.asdict(cfg).items() if k != "maddpg"},
+            "maddpg": dataclasses.asdict(cfg.maddpg),
+            "task_config": config_to_dict(self.task_config),
+            "evaluation": dataclasses.asdict(eval_result) if eval_result else None,
+        }
+        return save_policy(
+            self.out_dir / "policy",
+            self.learner.actor,
+            self.env,
+            cfg.comm_mode,
+            cfg.maddpg.hidden,
+            cfg.maddpg.layers,
+            extra,
+        )
+
+    # ---- the loop ------------------------------------------------------------------------
+    def train(self, progress: bool = True) -> Path:
+        cfg = self.config
+        log_path = self.out_dir / "log.csv"
+        new_log = not log_path.exists() or self.episodes == 0
+        log_file = log_path.open("w" if new_log else "a", newline="")
+        writer = csv.DictWriter(log_file, fieldnames=LOG_COLUMNS)
+        if new_log:
+            writer.writeheader()
+        bar = tqdm(
+            total=cfg.total_episodes,
+            initial=self.episodes,
+            disable=not progress,
+            unit="ep",
+            dynamic_ncols=True,
+        )
+        try:
+            while self.episodes < cfg.total_episodes:
+                if cfg.max_wall_s and self.wall_s >= cfg.max_wall_s:
+                    break
+                start = time.perf_counter()
+                metrics = self.run_batch()
+                self.wall_s += time.perf_counter() - start
+                row = {
+                    "episodes": self.episodes,
+                    "env_steps": self.env_steps,
+                    "updates": self.learner.updates,
+                    "wall_s": round(self.wall_s, 2),
+                    **metrics,
+                    **{k: self.losses.get(k) for k in ("critic_loss", "actor_loss")},
+                }
+                if (
+                    cfg.eval_every_episodes
+                    and self.episodes % cfg.eval_every_episodes < cfg.num_envs
+                ):
+                    self.last_eval = self.evaluate(cfg.eval_episodes)
+                    row.update(
+                        eval_performance=self.last_eval.mean_performance,
+                        eval_comm_cost=self.last_eval.mean_comm_cost,
+                        eval_success=self.last_eval.success_rate,
+                    )
+                writer.writerow(row)
+                log_file.flush()
+                if cfg.checkpoint_every_episodes and (
+                    self.episodes % cfg.checkpoint_every_episodes < cfg.num_envs
+                ):
+                    self.save_checkpoint()
+                bar.update(cfg.num_envs)
+                bar.set_postfix(
+                    sps=f"{self.env_steps / max(self.wall_s, 1e-9):,.0f}",
+                    succ=f"{metrics['train_success']:.2f}",
+                    E=f"{metrics['train_performance']:.1f}",
+                    C=f"{metrics['train_comm_cost']:.0f}",
+                    eval=f"{self.last_eval.success_rate:.2f}" if self.last_eval else "-",
+                )
+                if (
+                    cfg.stop_at_success
+                    and self.last_eval
+                    and self.last_eval.success_rate >= cfg.stop_at_success
+                ):
+                    break
+        finally:
+            bar.close()
+            log_file.close()
+        self.save_checkpoint()
+        return self.export_policy(self.last_eval)
+
+
+def build_config(args: argparse.Namespace) -> TrainConfig:
+    maddpg_kwargs = task_defaults(
+        Path(args.task).stem if args.task.endswith(".yaml") else args.task
+    )
+    for name in (
+        "batch_size",
+        "buffer_size",
+        "actor_lr",
+        "critic_lr",
+        "tau",
+        "control_noise",
+        "comm_noise",
+        "reward_scale",
+    ):
+        value = getattr(args, name)
+        if value is not None:
+            maddpg_kwargs[name] = value
+    overrides = json.loads(args.task_overrides) if args.task_overrides else {}
+    return TrainConfig(
+        task=args.task,
+        comm_mode=args.comm_mode,
+        seed=args.seed,
+        num_envs=args.num_envs,
+        total_episodes=args.episodes,
+        max_wall_s=args.max_wall_s,
+        updates_per_step=args.updates_per_step,
+        learning_starts=args.learning_starts,
+        eval_every_episodes=args.eval_every,
+        eval_episodes=args.eval_episodes,
+        checkpoint_every_episodes=args.checkpoint_every,
+        stop_at_success=args.stop_at_success,
+        threads=args.threads,
+        compile_env=args.compile_env,
+        task_overrides=overrides,
+        maddpg=MADDPGConfig(**maddpg_kwargs),
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description="Train MADDPG with event-triggered communication.")
+    parser.add_argument("--task", default="pushing")
+    parser.add_argument("--comm-mode", default="event", choices=COMM_MODES)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", required=True, help="run directory")
+    parser.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
+    parser.add_argument("--num-envs", type=int, default=64)
+    parser.add_argument("--episodes", type=int, default=20_000)
+    parser.add_argument("--max-wall-s", type=float, default=0.0)
+    parser.add_argument("--updates-per-step", type=int, default=1)
+    parser.add_argument("--learning-starts", type=int, default=20_000)
+    parser.add_argument("--eval-every", type=int, default=2_000)
+    parser.add_argument("--eval-episodes", type=int, default=200)
+    parser.add_argument("--checkpoint-every", type=int, default=2_000)
+    parser.add_argument("--stop-at-success", type=float, default=0.0)
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--compile-env", action="store_true")
+    parser.add_argument(
+        "--task-overrides", default="", help='JSON, e.g. {"timing.episode_steps": 10}'
+    )
+    for name in ("batch_size", "buffer_size"):
+        parser.add_argument(f"--{name.replace('_', '-')}", type=int, default=None)
+    for name in ("actor_lr", "critic_lr", "tau", "control_noise", "comm_noise", "reward_scale"):
+        parser.add_argument(f"--{name.replace('_', '-')}", type=float, default=None)
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    config = build_config(args)
+    trainer = Trainer(config, args.out)
+    if args.resume:
+        trainer.load_checkpoint(Path(args.out) / "checkpoint.pt")
+    policy_dir = trainer.train(progress=not args.no_progress)
+    print(f"policy written to {policy_dir}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
