@@ -153,6 +153,7 @@ def test_request_fields_roundtrip():
         "step": "uint32",
         "values": "sequence<double>",
         "received": "sequence<boolean>",
+        "own_values": "sequence<double>",
     }
     n_agents, n_fields, dims = 2, 2, 4  # e.g. fields: position (2 values), velocity (2 values)
     req = RequestFields.Request(

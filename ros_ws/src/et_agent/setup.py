@@ -18,4 +18,9 @@ setup(
     license="Apache-2.0",
     # setuptools >= 79 ignores tests_require; use an extra instead.
     extras_require={"test": ["pytest"]},
+    entry_points={
+        "console_scripts": [
+            "agent_node = et_agent.agent_node:main",
+        ],
+    },
 )

@@ -7,10 +7,13 @@ find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/AgentStep.msg"
   "msg/CommCost.msg"
   "msg/CommEvent.msg"
   "msg/ForceCommand.msg"
+  "msg/EpisodeResult.msg"
   "msg/PayloadBroadcast.msg"
+  "msg/StepTick.msg"
   "srv/RequestFields.srv"
   "srv/ResetEpisode.srv"
   DEPENDENCIES builtin_interfaces std_msgs

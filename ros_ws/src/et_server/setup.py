@@ -18,4 +18,10 @@ setup(
     license="Apache-2.0",
     # setuptools >= 79 ignores tests_require; use an extra instead.
     extras_require={"test": ["pytest"]},
+    entry_points={
+        "console_scripts": [
+            "server_node = et_server.server_node:main",
+            "recorder_node = et_server.recorder_node:main",
+        ],
+    },
 )

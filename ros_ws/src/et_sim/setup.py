@@ -18,4 +18,9 @@ setup(
     license="Apache-2.0",
     # setuptools >= 79 ignores tests_require; use an extra instead.
     extras_require={"test": ["pytest"]},
+    entry_points={
+        "console_scripts": [
+            "sim_node = et_sim.sim_node:main",
+        ],
+    },
 )

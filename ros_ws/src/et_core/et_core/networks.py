@@ -61,6 +61,16 @@ class Actor(nn.Module):
         """``obs (B, N, obs_dim) -> actions (B, N, action_dim)`` in [-1, 1]."""
         return torch.tanh(self.body(obs.transpose(0, 1))).transpose(0, 1)
 
+    def forward_agent(self, agent: int, obs: torch.Tensor) -> torch.Tensor:
+        """Agent ``agent``'s network alone: ``obs (B, obs_dim) -> (B, action_dim)`` (on a robot)."""
+        x = obs
+        last = len(self.body.weights) - 1
+        for index, (weight, bias) in enumerate(zip(self.body.weights, self.body.biases)):
+            x = torch.addmm(bias[agent], x, weight[agent])
+            if index < last:
+                x = torch.relu(x)
+        return torch.tanh(x)
+
 
 class Critic(nn.Module):
     """Centralised critics, one per agent: ``(state, all actions) -> Q_i`` (linear output)."""

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from et_core.config import TaskConfig
@@ -117,6 +118,25 @@ class LoadedPolicy:
     @torch.no_grad()
     def __call__(self, obs: torch.Tensor, env: TaskEnv) -> torch.Tensor:
         return to_env_actions(self.actor(obs.to(torch.float32)), env)
+
+    @torch.no_grad()
+    def act_agent(self, agent: int, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One agent's decision from its own ``(obs_dim,)`` observation (the agent node's call).
+
+        Returns ``u`` (2, SI units, within the trained bounds), ``c`` (N) and ``d`` (L); a
+        fixed-schedule policy chooses no communication and returns -1 for c and d.
+        """
+        meta = self.metadata
+        if obs.shape != (meta["obs_dim"],):
+            raise ValueError(f"observation must have shape ({meta['obs_dim']},), got {obs.shape}")
+        out = self.actor.forward_agent(agent, torch.as_tensor(obs, dtype=torch.float32)[None])[0]
+        out = out.double().numpy()
+        low, high = np.asarray(meta["control_low"]), np.asarray(meta["control_high"])
+        u = low + (out[:2] + 1.0) * 0.5 * (high - low)
+        n, num_fields = meta["num_agents"], len(meta["fields"])
+        if self.comm_mode == "event":
+            return u, out[2 : 2 + n], out[2 + n : 2 + n + num_fields]
+        return u, -np.ones(n), -np.ones(num_fields)
 
 
 def load_policy(directory: str | Path, task_config: TaskConfig | None = None) -> LoadedPolicy:

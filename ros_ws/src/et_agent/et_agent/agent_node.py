@@ -1,0 +1,180 @@
+"""Agent node: one robot's event-triggered policy.
+
+On each ``/et/broadcast`` (step k) it asks ``/et/request_fields`` for the agents and fields its
+previous communication inputs selected (an async call; what is not answered within
+``request_budget_s`` counts as not received), builds ``O_i`` exactly as the batched simulator
+does, runs its actor, publishes ``/<robot>/cmd_vel`` (``geometry_msgs/Twist``) and
+``/et/agent_steps``, and keeps ``c_i, d_i`` for step k+1. It publishes zero when the broadcast
+goes stale and on shutdown.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+
+import numpy as np
+import rclpy
+from et_core.config import load_task_config
+from et_core.envs import make_env
+from et_core.policy import PolicyError, load_policy
+from et_interfaces.msg import AgentStep, PayloadBroadcast
+from et_interfaces.srv import RequestFields
+from geometry_msgs.msg import Twist
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from et_agent.agent_logic import AgentLogic
+
+RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class AgentNode(Node):
+    """Agent ``agent_index`` commanding robot ``robot_name``."""
+
+    def __init__(self) -> None:
+        super().__init__("et_agent")
+        p = self.declare_parameter
+        self.index = int(p("agent_index", 0).value)
+        self.config = load_task_config(p("task", "pushing").value)
+        policy_dir = p("policy", "").value
+        if not policy_dir:
+            raise PolicyError("parameter 'policy' (a policy directory) is required")
+        policy = load_policy(policy_dir, self.config)  # refuses another task, N or layout
+        layout = make_env(self.config, 1).field_layout
+        self.logic = AgentLogic(self.index, self.config, policy, layout)
+        n = self.config.num_agents
+        self.robot_name = p("robot_name", f"robot_{self.index}").value
+        self.request_budget_s = float(p("request_budget_s", 0.05).value)
+        self.stale_after_s = float(p("stale_after_s", 0.5).value)
+        self.num_dims = layout.num_dims
+        self.num_fields = layout.num_fields
+        self.cmd_pub = self.create_publisher(Twist, f"/{self.robot_name}/cmd_vel", 10)
+        self.step_pub = self.create_publisher(AgentStep, "/et/agent_steps", RELIABLE)
+        self.client = self.create_client(RequestFields, "/et/request_fields")
+        self.create_subscription(PayloadBroadcast, "/et/broadcast", self.on_broadcast, RELIABLE)
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.last_broadcast_s: float | None = None
+        self.last_own = -np.ones(self.num_dims)
+        self.pending = None  # (broadcast msg, future, received-at seconds, agent mask, field mask)
+        self.create_timer(0.005, self.check_pending, clock=self.steady)
+        self.create_timer(0.1, self.watchdog, clock=self.steady)
+        self.stopped = True
+        self.get_logger().info(
+            f"ready: agent {self.index} of {n}, robot {self.robot_name}, policy {policy_dir} "
+            f"({policy.comm_mode})"
+        )
+
+    def now_s(self) -> float:
+        return self.steady.now().nanoseconds * 1e-9
+
+    def on_broadcast(self, msg: PayloadBroadcast) -> None:
+        if self.pending is not None:
+            self.finish(answer=None)  # a new step arrived first: act on what we have
+        self.last_broadcast_s = self.now_s()
+        agent_mask, field_mask = self.logic.request_for(msg.step)
+        request = RequestFields.Request(
+            requester=self.index,
+            step=msg.step,
+            agent_mask=agent_mask.tolist(),
+            field_mask=field_mask.tolist(),
+        )
+        future = self.client.call_async(request) if self.client.service_is_ready() else None
+        self.pending = (msg, future, self.now_s(), agent_mask, field_mask)
+        if future is not None:
+            future.add_done_callback(lambda f, m=msg: self.on_answer(m, f))
+        else:
+            self.get_logger().warning("field server not available", throttle_duration_sec=1.0)
+
+    def on_answer(self, msg: PayloadBroadcast, future) -> None:
+        if self.pending is None or self.pending[0] is not msg:
+            return  # too late: the step was already decided without it
+        self.finish(answer=future.result())
+
+    def check_pending(self) -> None:
+        if self.pending is not None and self.now_s() - self.pending[2] > self.request_budget_s:
+            self.get_logger().warning(
+                f"step {self.pending[0].step}: no answer within {self.request_budget_s * 1e3:.0f} ms",
+                throttle_duration_sec=1.0,
+            )
+            self.finish(answer=None)
+
+    def finish(self, answer) -> None:
+        msg, _, received_at, agent_mask, field_mask = self.pending
+        self.pending = None
+        n, d, num_fields = self.config.num_agents, self.num_dims, self.num_fields
+        others = -np.ones((n, d))
+        received = np.zeros((n, num_fields), dtype=bool)
+        if answer is not None and answer.accepted:
+            others = np.asarray(answer.values, dtype=float).reshape(n, d)
+            received = np.asarray(answer.received, dtype=bool).reshape(n, num_fields)
+            self.last_own = np.asarray(answer.own_values, dtype=float)
+        elif answer is not None:
+            self.get_logger().warning(f"step {msg.step}: request rejected: {answer.error}")
+        missed = int((agent_mask[:, None] & field_mask[None, :]).sum() - received.sum())
+        decision = self.logic.decide(np.asarray(msg.values), self.last_own, others, received)
+        twist = Twist()
+        twist.linear.x, twist.angular.z = float(decision.u[0]), float(decision.u[1])
+        self.cmd_pub.publish(twist)
+        self.stopped = False
+        step = AgentStep(
+            episode=msg.episode,
+            step=msg.step,
+            agent=self.index,
+            control=decision.u.tolist(),
+            comm_agents=decision.c.tolist(),
+            comm_fields=decision.d.tolist(),
+            latency_ms=(self.now_s() - received_at) * 1e3,
+            missed_fields=max(missed, 0),
+        )
+        step.header = msg.header
+        self.step_pub.publish(step)
+
+    def watchdog(self) -> None:
+        stale = (
+            self.last_broadcast_s is None
+            or self.now_s() - self.last_broadcast_s > self.stale_after_s
+        )
+        if stale and not self.stopped:
+            self.get_logger().warning("broadcast stale: stopping the robot")
+            self.stop()
+
+    def stop(self) -> None:
+        self.cmd_pub.publish(Twist())
+        self.stopped = True
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def main(args: list[str] | None = None) -> None:
+    # Own SIGINT/SIGTERM handling: rclpy's default handler would shut the context down before
+    # the zero command could be published.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    node = None
+    code = 0
+    try:
+        node = AgentNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (PolicyError, ValueError) as error:
+        print(f"et_agent: {error}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            if rclpy.ok():
+                node.stop()  # zero command on exit
+            node.destroy_node()
+        rclpy.try_shutdown()
+    sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,130 @@
+"""Recorder node: writes the graph's topics to an MCAP file, finalized on SIGINT/SIGTERM.
+
+Subscribes (raw, so the CDR bytes are stored as sent) to every topic whose name starts with one
+of ``topic_prefixes`` as topics appear in the graph, each with a QoS that matches its
+publishers (best effort for sensor data, so reliable publishers match too).
+"""
+
+from __future__ import annotations
+
+import importlib
+import signal
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+from rclpy.signals import SignalHandlerOptions
+
+from et_server.recording import McapRecorder
+
+QOS_YAML = """- history: 1
+  depth: {depth}
+  reliability: {reliability}
+  durability: {durability}
+  deadline:
+    sec: 9223372036
+    nsec: 854775807
+  lifespan:
+    sec: 9223372036
+    nsec: 854775807
+  liveliness: 1
+  liveliness_lease_duration:
+    sec: 9223372036
+    nsec: 854775807
+  avoid_ros_namespace_conventions: false
+"""
+
+
+def message_class(type_name: str):
+    """The Python class of ``pkg/msg/Type``."""
+    package, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+class RecorderNode(Node):
+    def __init__(self) -> None:
+        super().__init__("et_recorder")
+        p = self.declare_parameter
+        self.output = p("output", "run.mcap").value
+        self.prefixes = list(
+            p("topic_prefixes", ["/vrpn_mocap/", "/et/", "/clock", "/robot_"]).value
+        )
+        self.recorder = McapRecorder(self.output)
+        self.wall = Clock(clock_type=ClockType.SYSTEM_TIME)
+        self.subscriptions_by_topic = {}
+        self.create_timer(0.2, self.discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.discover()
+        self.get_logger().info(f"ready: recording {self.prefixes} to {self.output}")
+
+    def discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subscriptions_by_topic or not types:
+                continue
+            if not any(topic.startswith(prefix) for prefix in self.prefixes):
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue
+            reliable = all(
+                info.qos_profile.reliability == ReliabilityPolicy.RELIABLE for info in publishers
+            )
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST,
+                depth=200,
+                reliability=ReliabilityPolicy.RELIABLE
+                if reliable
+                else ReliabilityPolicy.BEST_EFFORT,
+                durability=DurabilityPolicy.VOLATILE,
+            )
+            type_name = types[0]
+            self.recorder.add_topic(
+                topic,
+                type_name,
+                QOS_YAML.format(depth=10, reliability=1 if reliable else 2, durability=2),
+            )
+            self.subscriptions_by_topic[topic] = self.create_subscription(
+                message_class(type_name),
+                topic,
+                lambda data, t=topic: self.on_message(t, data),
+                qos,
+                raw=True,
+            )
+            self.get_logger().info(f"recording {topic} [{type_name}]")
+
+    def on_message(self, topic: str, data: bytes) -> None:
+        now = self.wall.now().nanoseconds
+        self.recorder.write(topic, data, now, now)
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    node = None
+    try:
+        node = RecorderNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.recorder.finish()  # the file is complete whatever stopped us
+            counts = ", ".join(f"{t} {c}" for t, c in sorted(node.recorder.counts.items()))
+            print(f"et_recorder: wrote {node.output}: {counts}", flush=True)
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

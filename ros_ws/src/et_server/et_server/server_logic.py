@@ -1,0 +1,229 @@
+"""The observation server's logic, free of ROS: poses in, snapshots and field answers out.
+
+It keeps one :class:`et_core.mocap.PoseTrack` per body, estimates velocities from the poses,
+freezes a snapshot per control step (broadcast b and every robot's fields, via the batched
+simulator's own code), answers field requests with exactly the requested values, and counts the
+communication cost of eq. (10). Time is always passed in (seconds of the node clock).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from et_core.config import PushingConfig
+from et_core.mocap import PoseTrack
+from et_core.observation import SnapshotBuilder, WorldEstimate
+
+
+@dataclass
+class Snapshot:
+    """What the server froze for one control step."""
+
+    episode: int
+    step: int
+    stamp_s: float
+    broadcast: np.ndarray
+    """``(len(b),)``."""
+    fields: np.ndarray
+    """``(N, D)`` every robot's fields."""
+    stale_bodies: list[str]
+    """Bodies whose newest pose was older than the staleness limit at freeze time."""
+
+
+@dataclass
+class FieldAnswer:
+    """The answer to one request (mirrors ``et_interfaces/srv/RequestFields``)."""
+
+    accepted: bool
+    error: str
+    step: int
+    stamp_s: float
+    values: np.ndarray
+    """``(N * D,)``, -1 wherever not delivered."""
+    received: np.ndarray
+    """``(N * L,)`` bool."""
+    own_values: np.ndarray
+    """``(D,)`` the requester's own fields (free)."""
+    fields_returned: int
+
+
+@dataclass
+class CostLedger:
+    """Communication cost of the running episode, eq. (10)."""
+
+    episode_cost: int = 0
+    step_costs: dict[int, int] = field(default_factory=dict)
+
+    def add(self, step: int, fields: int) -> None:
+        self.episode_cost += fields
+        self.step_costs[step] = self.step_costs.get(step, 0) + fields
+
+
+class ObservationServer:
+    """Aggregates mocap poses and serves event-triggered field requests."""
+
+    def __init__(
+        self,
+        config: PushingConfig,
+        body_names: list[str],
+        velocity_window: int = 2,
+        stale_after_s: float = 0.5,
+    ) -> None:
+        self.config = config
+        self.num_agents = config.num_agents
+        if len(body_names) != self.num_agents + 1:
+            raise ValueError(
+                f"need {self.num_agents + 1} body names (payload first), got {body_names}"
+            )
+        self.body_names = list(body_names)
+        self.tracks = {name: PoseTrack(window=velocity_window) for name in body_names}
+        self.builder = SnapshotBuilder(config)
+        self.layout = self.builder.layout
+        self.applied_input = np.zeros((self.num_agents, 2))
+        self.stale_after_s = stale_after_s
+        self.snapshot: Snapshot | None = None
+        self.episode = 0
+        self.ledger = CostLedger()
+        self.rejected_poses = 0
+        self.answered: set[tuple[int, int]] = set()
+
+    # ---- inputs ---------------------------------------------------------------------------
+    def reset(self, episode: int) -> None:
+        """New episode: forget poses, snapshot and costs."""
+        self.episode = episode
+        for track in self.tracks.values():
+            track.clear()
+        self.applied_input[:] = 0.0
+        self.snapshot = None
+        self.ledger = CostLedger()
+        self.answered.clear()
+
+    def on_pose(self, body: str, stamp_s: float, x: float, y: float, yaw: float) -> str | None:
+        """Record a pose; returns an error text (and keeps the old pose) if it is unusable."""
+        track = self.tracks.get(body)
+        if track is None:
+            return f"unknown body '{body}'"
+        try:
+            track.add(stamp_s, x, y, yaw)
+        except ValueError as error:
+            self.rejected_poses += 1
+            return f"pose of '{body}' rejected: {error}"
+        return None
+
+    def on_applied_input(self, robot: int, u_v: float, u_omega: float) -> str | None:
+        if not 0 <= robot < self.num_agents:
+            return f"unknown robot index {robot}"
+        if not (math.isfinite(u_v) and math.isfinite(u_omega)):
+            return f"non-finite input of robot {robot}: ({u_v}, {u_omega})"
+        self.applied_input[robot] = (u_v, u_omega)
+        return None
+
+    def poses_ready(self, stamp_s: float) -> bool:
+        """Every body has a pose stamped at or after ``stamp_s`` (minus half a microsecond)."""
+        return all(
+            track.last_stamp is not None and track.last_stamp >= stamp_s - 5e-7
+            for track in self.tracks.values()
+        )
+
+    # ---- snapshot -------------------------------------------------------------------------
+    def freeze(self, step: int, stamp_s: float) -> Snapshot:
+        """Freeze the world estimate for control step ``step`` at time ``stamp_s``."""
+        stale = []
+        estimates = []
+        for name in self.body_names:
+            track = self.tracks[name]
+            if track.last_stamp is None:
+                raise ValueError(f"no pose of '{name}' received yet")
+            if stamp_s - track.last_stamp > self.stale_after_s:
+                stale.append(name)
+            estimates.append(track.estimate())
+        (p_xy, p_yaw, p_v, p_w), robots = estimates[0], estimates[1:]
+        world = WorldEstimate(
+            payload_xy=p_xy,
+            payload_yaw=p_yaw,
+            payload_velocity=p_v,
+            payload_yaw_rate=p_w,
+            robot_xy=np.array([r[0] for r in robots]),
+            robot_yaw=np.array([r[1] for r in robots]),
+            robot_velocity=np.array([r[2] for r in robots]),
+            robot_yaw_rate=np.array([r[3] for r in robots]),
+            applied_input=self.applied_input.copy(),
+        )
+        broadcast, fields = self.builder.build(world)
+        self.snapshot = Snapshot(self.episode, step, stamp_s, broadcast, fields, stale)
+        return self.snapshot
+
+    # ---- requests -------------------------------------------------------------------------
+    def _reject(self, message: str, step: int = 0, stamp_s: float = 0.0) -> FieldAnswer:
+        d, n, num_fields = self.layout.num_dims, self.num_agents, self.layout.num_fields
+        return FieldAnswer(
+            False,
+            message,
+            step,
+            stamp_s,
+            -np.ones(n * d),
+            np.zeros(n * num_fields, dtype=bool),
+            -np.ones(d),
+            0,
+        )
+
+    def handle_request(self, requester: int, step: int, agent_mask, field_mask) -> FieldAnswer:
+        """Serve exactly the requested (agent, field) values of the current snapshot."""
+        n, num_fields, _d = self.num_agents, self.layout.num_fields, self.layout.num_dims
+        snap = self.snapshot
+        if snap is None:
+            return self._reject("no snapshot yet (episode not started)")
+        if not 0 <= requester < n:
+            return self._reject(
+                f"unknown requester id {requester} (agents are 0..{n - 1})", snap.step, snap.stamp_s
+            )
+        if len(agent_mask) != n:
+            return self._reject(
+                f"agent_mask has length {len(agent_mask)}, expected N = {n}",
+                snap.step,
+                snap.stamp_s,
+            )
+        if len(field_mask) != num_fields:
+            return self._reject(
+                f"field_mask has length {len(field_mask)}, expected L = {num_fields}",
+                snap.step,
+                snap.stamp_s,
+            )
+        if step != snap.step:
+            return self._reject(
+                f"request for step {step}, the snapshot is step {snap.step}",
+                snap.step,
+                snap.stamp_s,
+            )
+        if (requester, step) in self.answered:
+            return self._reject(
+                f"agent {requester} already requested step {step}", snap.step, snap.stamp_s
+            )
+        self.answered.add((requester, step))
+        w = np.asarray(agent_mask, dtype=bool)
+        z = np.asarray(field_mask, dtype=bool)
+        stale_agents = {
+            self.body_names.index(b) - 1 for b in snap.stale_bodies if b != self.body_names[0]
+        }
+        for agent in stale_agents:
+            w[agent] = False  # a stale robot's data is not delivered (and not charged)
+        received = w[:, None] & z[None, :]
+        dim_mask = received[:, np.asarray(self.layout.dim_to_field().tolist())]
+        values = np.where(dim_mask, snap.fields, -1.0).reshape(-1)
+        fields_returned = int(received.sum())
+        self.ledger.add(step, fields_returned)
+        error = ""
+        if stale_agents & set(np.flatnonzero(np.asarray(agent_mask, dtype=bool)).tolist()):
+            error = f"stale pose: fields of agents {sorted(stale_agents)} not delivered"
+        return FieldAnswer(
+            True,
+            error,
+            snap.step,
+            snap.stamp_s,
+            values,
+            received.reshape(-1),
+            snap.fields[requester].copy(),
+            fields_returned,
+        )

@@ -1,0 +1,207 @@
+"""Observation server node: aggregates mocap poses, broadcasts b, serves field requests.
+
+Subscribes to every body's ``PoseStamped`` (best effort, so reliable publishers match too) and
+the robots' applied inputs; on each ``/et/tick`` it waits until every body's pose for that step
+has arrived (or ``snapshot_timeout_s`` of wall time has passed), freezes the snapshot, and
+publishes ``/et/broadcast``. Service ``/et/request_fields`` returns exactly the requested
+(agent, field) values of the snapshot and charges them to the episode's cost (eq. 10), which is
+published on ``/et/comm_cost``; every request is logged on ``/et/comm_events``.
+"""
+
+from __future__ import annotations
+
+import rclpy
+from et_core.config import load_task_config
+from et_core.mocap import yaw_from_quaternion
+from et_interfaces.msg import CommCost, CommEvent, PayloadBroadcast, StepTick
+from et_interfaces.srv import RequestFields, ResetEpisode
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+
+from et_server.server_logic import ObservationServer
+
+RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def stamp_seconds(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+class ServerNode(Node):
+    """Client-server scenario of the paper: the server aggregates, agents choose what to get."""
+
+    def __init__(self) -> None:
+        super().__init__("et_server")
+        p = self.declare_parameter
+        self.config = load_task_config(p("task", "pushing").value)
+        n = self.config.num_agents
+        prefix = p("mocap_prefix", "/vrpn_mocap").value
+        suffix = p("pose_suffix", "pose").value
+        self.robot_names = list(p("robot_names", [f"robot_{i}" for i in range(n)]).value)
+        payload = p("payload_name", "payload").value
+        applied_topic = p("applied_input_topic", "applied_cmd_vel").value
+        self.snapshot_timeout_s = float(p("snapshot_timeout_s", 0.5).value)
+        self.logic = ObservationServer(
+            self.config,
+            [payload, *self.robot_names],
+            velocity_window=int(p("velocity_window", 2).value),
+            stale_after_s=float(p("stale_after_s", 0.5).value),
+        )
+        self.applied_stamp = [None] * n
+        for name in [payload, *self.robot_names]:
+            self.create_subscription(
+                PoseStamped,
+                f"{prefix}/{name}/{suffix}",
+                lambda msg, body=name: self.on_pose(body, msg),
+                qos_profile_sensor_data,
+            )
+        for index, name in enumerate(self.robot_names):
+            self.create_subscription(
+                TwistStamped,
+                f"/{name}/{applied_topic}",
+                lambda msg, i=index: self.on_applied(i, msg),
+                RELIABLE,
+            )
+        self.create_subscription(StepTick, "/et/tick", self.on_tick, RELIABLE)
+        self.broadcast_pub = self.create_publisher(PayloadBroadcast, "/et/broadcast", RELIABLE)
+        self.cost_pub = self.create_publisher(CommCost, "/et/comm_cost", RELIABLE)
+        self.event_pub = self.create_publisher(CommEvent, "/et/comm_events", RELIABLE)
+        self.create_service(RequestFields, "/et/request_fields", self.on_request)
+        self.create_service(ResetEpisode, "/et/server/reset", self.on_reset)
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.pending: StepTick | None = None
+        self.pending_since = 0.0
+        self.create_timer(0.01, self.try_freeze, clock=self.steady)
+        self.get_logger().info(f"ready: task {self.config.task}, robots {self.robot_names}")
+
+    def on_reset(self, request: ResetEpisode.Request, response: ResetEpisode.Response):
+        self.logic.reset(int(request.episode))
+        self.applied_stamp = [None] * self.config.num_agents
+        self.pending = None
+        response.success, response.message = True, f"server reset for episode {request.episode}"
+        return response
+
+    def on_pose(self, body: str, msg: PoseStamped) -> None:
+        q = msg.pose.orientation
+        error = self.logic.on_pose(
+            body,
+            stamp_seconds(msg.header.stamp),
+            msg.pose.position.x,
+            msg.pose.position.y,
+            yaw_from_quaternion(q.x, q.y, q.z, q.w),
+        )
+        if error:
+            self.get_logger().warning(error, throttle_duration_sec=1.0)
+        elif self.pending is not None:
+            self.try_freeze()
+
+    def on_applied(self, index: int, msg: TwistStamped) -> None:
+        error = self.logic.on_applied_input(index, msg.twist.linear.x, msg.twist.angular.z)
+        if error:
+            self.get_logger().warning(error, throttle_duration_sec=1.0)
+            return
+        self.applied_stamp[index] = stamp_seconds(msg.header.stamp)
+        if self.pending is not None:
+            self.try_freeze()
+
+    def on_tick(self, msg: StepTick) -> None:
+        if msg.done or msg.episode != self.logic.episode:
+            return
+        self.pending = msg
+        self.pending_since = self.steady.now().nanoseconds * 1e-9
+        self.try_freeze()
+
+    def try_freeze(self) -> None:
+        tick = self.pending
+        if tick is None:
+            return
+        t = stamp_seconds(tick.header.stamp)
+        inputs_ready = all(s is not None and s >= t - 5e-7 for s in self.applied_stamp)
+        ready = self.logic.poses_ready(t) and inputs_ready
+        waited = self.steady.now().nanoseconds * 1e-9 - self.pending_since
+        if not ready and waited < self.snapshot_timeout_s:
+            return
+        self.pending = None
+        try:
+            snapshot = self.logic.freeze(tick.step, t)
+        except ValueError as error:
+            self.get_logger().error(f"step {tick.step}: cannot freeze a snapshot: {error}")
+            return
+        if not ready:
+            self.get_logger().warning(
+                f"step {tick.step}: froze after {waited:.2f} s without every pose/input "
+                f"(stale: {snapshot.stale_bodies})"
+            )
+        msg = PayloadBroadcast(
+            episode=snapshot.episode,
+            step=snapshot.step,
+            values=snapshot.broadcast.tolist(),
+            labels=list(self.logic.builder.broadcast_labels),
+        )
+        msg.header.stamp = tick.header.stamp
+        msg.header.frame_id = "world"
+        self.broadcast_pub.publish(msg)
+
+    def on_request(self, request: RequestFields.Request, response: RequestFields.Response):
+        answer = self.logic.handle_request(
+            int(request.requester),
+            int(request.step),
+            list(request.agent_mask),
+            list(request.field_mask),
+        )
+        response.accepted, response.error, response.step = (
+            answer.accepted,
+            answer.error,
+            answer.step,
+        )
+        sec = int(answer.stamp_s)
+        response.stamp.sec, response.stamp.nanosec = sec, round((answer.stamp_s - sec) * 1e9)
+        response.values = answer.values.tolist()
+        response.received = answer.received.tolist()
+        response.own_values = answer.own_values.tolist()
+        if not answer.accepted:
+            self.get_logger().warning(f"request rejected: {answer.error}")
+        event = CommEvent(
+            episode=self.logic.episode,
+            step=answer.step,
+            requester=int(request.requester),
+            agent_mask=list(request.agent_mask),
+            field_mask=list(request.field_mask),
+            fields_returned=answer.fields_returned,
+            accepted=answer.accepted,
+            error=answer.error,
+        )
+        event.header.stamp = response.stamp
+        self.event_pub.publish(event)
+        if answer.accepted:
+            ledger = self.logic.ledger
+            cost = CommCost(
+                episode=self.logic.episode,
+                step=answer.step,
+                step_cost=ledger.step_costs.get(answer.step, 0),
+                episode_cost=ledger.episode_cost,
+            )
+            cost.header.stamp = response.stamp
+            self.cost_pub.publish(cost)
+        return response
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ServerNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,164 @@
+"""The simulator node's logic, free of ROS: episodes, commands, failure and mocap samples.
+
+Time is passed in and kept as simulation seconds. An episode starts at ``start_s`` and its
+control step k begins at ``start_s + k * control_period``. Dynamics advance one substep at a
+time; mocap samples between substeps are interpolated linearly, which is exact for the
+semi-implicit Euler integrator (a body moves at its new velocity throughout a substep).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from et_core.config import PushingConfig
+
+from et_sim.world import PushingWorld
+
+
+@dataclass
+class EpisodeOutcome:
+    """Ground-truth result of a finished episode."""
+
+    episode: int
+    seed: int
+    steps: int
+    success: bool
+    final_distance_m: float
+    performance: float
+    lost_agents: list[int] = field(default_factory=list)
+
+
+class PushingSimulation:
+    """Episodes of the pushing task on a :class:`PushingWorld`."""
+
+    def __init__(
+        self,
+        config: PushingConfig,
+        contact_model: str = "spring",
+        failure_enabled: bool | None = None,
+    ) -> None:
+        self.config = config
+        self.world = PushingWorld(config, contact_model)
+        self.period = config.timing.control_period_s
+        self.substeps = config.timing.substeps
+        self.dt = config.timing.dynamics_dt_s
+        failure = config.failure
+        enabled = failure.enabled if failure_enabled is None else failure_enabled
+        self.failure_step = math.ceil(failure.time_s / self.period - 1e-9) if enabled else None
+        self.active = False
+        self.episode = 0
+        self.seed = 0
+        self.start_s = 0.0
+        self.step = 0
+        self.substep = 0
+        self.performance = 0.0
+        self.lost: set[int] = set()
+        self._before = self._after = None
+
+    # ---- episodes -------------------------------------------------------------------------
+    def reset(self, seed: int, episode: int, start_s: float) -> None:
+        self.world.reset(seed)
+        self.seed, self.episode, self.start_s = seed, episode, start_s
+        self.step = self.substep = 0
+        self.performance = 0.0
+        self.lost = set()
+        self.active = True
+        poses = self.world.poses()
+        self._before = self._after = (start_s, poses)
+
+    @property
+    def steps_per_episode(self) -> int:
+        return self.config.timing.episode_steps
+
+    def step_time(self, step: int) -> float:
+        return self.start_s + step * self.period
+
+    @property
+    def now_s(self) -> float:
+        """Simulation time of the integrated state."""
+        return self.start_s + (self.step * self.substeps + self.substep) * self.dt
+
+    @property
+    def done(self) -> bool:
+        return self.step >= self.steps_per_episode
+
+    # ---- dynamics -------------------------------------------------------------------------
+    def applied_inputs(self, commands: np.ndarray) -> np.ndarray:
+        """What the robots apply: commands clamped to the bounds, zero for the failed robot
+        (from the failure step on) and for robots whose agent is lost."""
+        robots = self.config.robots
+        u = np.array(commands, dtype=np.float64).reshape(self.config.num_agents, 2)
+        u = np.where(np.isfinite(u), u, 0.0)
+        u[:, 0] = np.clip(u[:, 0], -robots.max_speed_mps, robots.max_speed_mps)
+        u[:, 1] = np.clip(u[:, 1], -robots.max_turn_rate_radps, robots.max_turn_rate_radps)
+        if self.failure_step is not None and self.step >= self.failure_step:
+            u[self.config.failure.robot] = 0.0
+        for agent in self.lost:
+            u[agent] = 0.0
+        return u
+
+    def advance_substep(self, commands: np.ndarray) -> bool:
+        """Integrate one substep; returns True when this completed a control step."""
+        if not self.active or self.done:
+            raise RuntimeError("no running episode")
+        self._before = (self.now_s, self.world.poses())
+        self.world.step(self.applied_inputs(commands))
+        self.substep += 1
+        completed = self.substep == self.substeps
+        if completed:
+            self.substep = 0
+            self.step += 1
+            self.performance -= self.world.distance_to_goal()
+        self._after = (self.now_s, self.world.poses())
+        return completed
+
+    def poses_at(self, t: float) -> dict[str, tuple[float, float, float]]:
+        """Body poses at time ``t`` within the last substep (clamped to its ends)."""
+        (t0, p0), (t1, p1) = self._before, self._after
+        if t1 <= t0:
+            return dict(p1)
+        a = min(max((t - t0) / (t1 - t0), 0.0), 1.0)
+        return {
+            name: tuple(v0 + a * (v1 - v0) for v0, v1 in zip(p0[name], p1[name])) for name in p1
+        }
+
+    def outcome(self) -> EpisodeOutcome:
+        distance = self.world.distance_to_goal()
+        return EpisodeOutcome(
+            episode=self.episode,
+            seed=self.seed,
+            steps=self.step,
+            success=distance <= self.config.success_radius_m,
+            final_distance_m=distance,
+            performance=self.performance,
+            lost_agents=sorted(self.lost),
+        )
+
+
+def mocap_stamps(t_from: float, t_to: float, rate_hz: float, origin: float) -> list[float]:
+    """Mocap sample times in ``(t_from, t_to]`` on the grid ``origin + k / rate_hz``."""
+    first = math.floor((t_from - origin) * rate_hz + 1e-9) + 1
+    last = math.floor((t_to - origin) * rate_hz + 1e-9)
+    return [origin + k / rate_hz for k in range(first, last + 1)]
+
+
+class PoseCorruptor:
+    """Optional mocap noise and dropouts, from their own seeded generator."""
+
+    def __init__(
+        self, noise_m: float = 0.0, noise_rad: float = 0.0, dropout: float = 0.0, seed: int = 0
+    ) -> None:
+        self.noise_m, self.noise_rad, self.dropout = noise_m, noise_rad, dropout
+        self.rng = np.random.default_rng(seed)
+
+    def apply(self, pose: tuple[float, float, float]) -> tuple[float, float, float] | None:
+        """The pose as the mocap reports it, or None when this sample is dropped."""
+        if self.dropout > 0 and self.rng.random() < self.dropout:
+            return None
+        if self.noise_m == 0 and self.noise_rad == 0:
+            return pose
+        dx, dy = self.rng.normal(0.0, self.noise_m, size=2) if self.noise_m else (0.0, 0.0)
+        dyaw = self.rng.normal(0.0, self.noise_rad) if self.noise_rad else 0.0
+        return pose[0] + dx, pose[1] + dy, pose[2] + dyaw

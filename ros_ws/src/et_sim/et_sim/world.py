@@ -1,0 +1,197 @@
+"""The pushing world in pymunk, built from the same task config as the batched simulator.
+
+Fixed time step ``dynamics_dt_s``. Floor friction follows pymunk's ``tank.py`` recipe: a
+``PivotJoint`` to the static body with ``max_bias = 0`` and ``max_force = mu * m * g`` removes
+up to the Coulomb impulse from the payload's velocity each step (never reversing it). Rotational
+floor friction is viscous (``-c * omega``) and integrated exactly in the payload's velocity
+function, as in the batched simulator (explicit Euler is unstable at c dt / I = 58).
+
+Contacts: ``"spring"`` (default) uses the paper's penalty springs computed by
+:mod:`et_core.physics` and applied as forces, so this world integrates the same model as
+:class:`et_core.envs.pushing.PushingEnv`; ``"rigid"`` uses pymunk's own collision shapes instead.
+Robots track their command with bounded wheel forces exactly as in the batched simulator.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pymunk
+import torch
+from et_core.config import PushingConfig
+from et_core.envs.base import episode_generator
+from et_core.observation import WorldEstimate
+from et_core.physics import circle_circle_forces, circle_square_contact
+
+CONTACT_MODELS = ("spring", "rigid")
+
+
+def _keep_position(body: pymunk.Body, dt: float) -> None:
+    """Position function that leaves the pose alone: :meth:`PushingWorld.step` integrates it."""
+
+
+class PushingWorld:
+    """One pushing episode in pymunk: ``reset(seed)``, ``step(u)`` per dynamics step."""
+
+    def __init__(self, config: PushingConfig, contact_model: str = "spring") -> None:
+        if contact_model not in CONTACT_MODELS:
+            raise ValueError(
+                f"contact_model must be one of {CONTACT_MODELS}, got {contact_model!r}"
+            )
+        self.config = config
+        self.contact_model = contact_model
+        self.dt = config.timing.dynamics_dt_s
+        self.time_s = 0.0
+        self.applied_input = np.zeros((config.robots.count, 2))
+
+    # ---- construction ---------------------------------------------------------------------
+    def reset(self, seed: int) -> None:
+        """Build the world for episode ``seed`` (the same initial state as the batched env)."""
+        cfg = self.config
+        yaw = episode_generator(seed, stream=2).uniform(
+            -cfg.episode.initial_yaw_half_range_rad, cfg.episode.initial_yaw_half_range_rad
+        )
+        self.space = pymunk.Space()
+        self.space.iterations = 20
+        payload = cfg.payload
+        self.payload = pymunk.Body(payload.mass_kg, payload.inertia_kgm2)
+        self.payload.position = tuple(cfg.episode.payload_position_m)
+        self.payload.angle = float(yaw)
+        self.payload.velocity_func = self._payload_velocity
+        self.payload.position_func = _keep_position
+        half = payload.side_m / 2
+        box = pymunk.Poly(
+            self.payload, [(-half, -half), (half, -half), (half, half), (-half, half)]
+        )
+        self.space.add(self.payload, box)
+        self._add_floor_friction(self.payload, payload.friction_coefficient * payload.mass_kg)
+        self.robots: list[pymunk.Body] = []
+        shapes = [box]
+        for position, heading in zip(cfg.robots.initial_positions_m, cfg.robots.initial_yaws_rad):
+            body = pymunk.Body(cfg.robots.mass_kg, cfg.robots.inertia_kgm2)
+            body.position, body.angle = tuple(position), float(heading)
+            body.position_func = _keep_position
+            circle = pymunk.Circle(body, cfg.robots.radius_m)
+            self.space.add(body, circle)
+            self.robots.append(body)
+            shapes.append(circle)
+        for shape in shapes:
+            # Spring contacts are computed by hand: pymunk's collisions are off for them.
+            shape.sensor = self.contact_model == "spring"
+            shape.friction = 0.0
+        self.time_s = 0.0
+        self.applied_input = np.zeros((cfg.robots.count, 2))
+
+    def _add_floor_friction(self, body: pymunk.Body, coulomb_force_per_g: float) -> None:
+        pivot = pymunk.PivotJoint(self.space.static_body, body, (0, 0), (0, 0))
+        pivot.max_bias = 0  # a pure velocity constraint: friction, not a spring to the origin
+        pivot.max_force = coulomb_force_per_g * self.config.gravity_mps2
+        self.space.add(pivot)
+
+    def _payload_velocity(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
+        omega, torque = (
+            body.angular_velocity,
+            body.torque,
+        )  # read first: update_velocity zeroes them
+        pymunk.Body.update_velocity(body, gravity, 1.0, dt)
+        c = self.config.payload.rotational_friction_nms
+        if c > 0:
+            steady = torque / c
+            decay = math.exp(-c * dt / self.config.payload.inertia_kgm2)
+            body.angular_velocity = steady + (omega - steady) * decay
+
+    # ---- dynamics -------------------------------------------------------------------------
+    def _spring_forces(self) -> tuple[np.ndarray, np.ndarray, float]:
+        cfg = self.config
+        p = self.payload
+        rel = np.array(
+            [[r.position.x - p.position.x, r.position.y - p.position.y] for r in self.robots]
+        )
+        c, s = math.cos(p.angle), math.sin(p.angle)
+        qx = torch.from_numpy(c * rel[:, 0] + s * rel[:, 1]).unsqueeze(0)
+        qy = torch.from_numpy(-s * rel[:, 0] + c * rel[:, 1]).unsqueeze(0)
+        fbx, fby, torque = circle_square_contact(
+            qx,
+            qy,
+            cfg.payload.side_m / 2,
+            cfg.robots.radius_m,
+            cfg.contacts.payload_robot_stiffness_npm,
+        )
+        fbx, fby = fbx[0].numpy(), fby[0].numpy()
+        on_robots = np.stack([c * fbx - s * fby, s * fbx + c * fby], axis=-1)
+        payload_force = -on_robots.sum(axis=0)
+        positions = torch.tensor(
+            [[[r.position.x, r.position.y] for r in self.robots]], dtype=torch.float64
+        )
+        on_robots = (
+            on_robots
+            + circle_circle_forces(
+                positions, cfg.robots.radius_m, cfg.contacts.robot_robot_stiffness_npm
+            )[0].numpy()
+        )
+        return on_robots, payload_force, float(torque.sum())
+
+    def step(self, u: np.ndarray) -> None:
+        """Advance one dynamics step with applied inputs ``u (N, 2)`` = [u_v, u_omega]."""
+        robots, dt = self.config.robots, self.dt
+        u = np.asarray(u, dtype=np.float64)
+        if self.contact_model == "spring":
+            contact, payload_force, payload_torque = self._spring_forces()
+            self.payload.force = tuple(payload_force)
+            self.payload.torque = payload_torque
+        else:
+            contact = np.zeros((len(self.robots), 2))
+        for index, body in enumerate(self.robots):
+            heading = np.array([math.cos(body.angle), math.sin(body.angle)])
+            lateral = np.array([-heading[1], heading[0]])
+            v = np.array(body.velocity)
+            gain, limit = robots.mass_kg / dt, robots.drive_force_n
+            c_fwd, c_lat = contact[index] @ heading, contact[index] @ lateral
+            drive_fwd = np.clip(gain * (u[index, 0] - v @ heading) - c_fwd, -limit, limit)
+            drive_lat = np.clip(gain * (0.0 - v @ lateral) - c_lat, -limit, limit)
+            total = contact[index] + drive_fwd * heading + drive_lat * lateral
+            body.force = tuple(total)
+            body.torque = float(
+                np.clip(
+                    robots.inertia_kgm2 / dt * (u[index, 1] - body.angular_velocity),
+                    -robots.drive_torque_nm,
+                    robots.drive_torque_nm,
+                )
+            )
+        self.space.step(dt)
+        # Positions are integrated here with the new velocities (semi-implicit Euler, as the
+        # batched simulator does); pymunk's own order (positions with the old velocities,
+        # then velocities) lags the spring forces a step and makes the stiff contacts ring.
+        for body in (self.payload, *self.robots):
+            body.position = body.position + body.velocity * dt
+            body.angle = body.angle + body.angular_velocity * dt
+        self.time_s += dt
+        self.applied_input = u.copy()
+
+    # ---- read-out -------------------------------------------------------------------------
+    def poses(self) -> dict[str, tuple[float, float, float]]:
+        """Every body's ``(x, y, yaw)``: ``payload``, ``robot_0`` ... (world frame)."""
+        out = {"payload": (self.payload.position.x, self.payload.position.y, self.payload.angle)}
+        for index, body in enumerate(self.robots):
+            out[f"robot_{index}"] = (body.position.x, body.position.y, body.angle)
+        return out
+
+    def true_state(self) -> WorldEstimate:
+        """The exact state (for ground-truth metrics and parity checks)."""
+        p = self.payload
+        return WorldEstimate(
+            payload_xy=np.array(p.position),
+            payload_yaw=p.angle,
+            payload_velocity=np.array(p.velocity),
+            payload_yaw_rate=p.angular_velocity,
+            robot_xy=np.array([r.position for r in self.robots]),
+            robot_yaw=np.array([r.angle for r in self.robots]),
+            robot_velocity=np.array([r.velocity for r in self.robots]),
+            robot_yaw_rate=np.array([r.angular_velocity for r in self.robots]),
+            applied_input=self.applied_input.copy(),
+        )
+
+    def distance_to_goal(self) -> float:
+        goal = self.config.episode.goal_m
+        return math.hypot(goal[0] - self.payload.position.x, goal[1] - self.payload.position.y)

@@ -1,0 +1,430 @@
+#!/usr/bin/env python3
+"""Launch-free orchestrator: runs the ROS 2 graph (sim, server, agents, recorder) for K episodes.
+
+    python scripts/run_graph.py --policy policies/pushing-event --episodes 3
+
+Starts every node as its own process (the executables colcon installed under
+``ros_ws/install/<pkg>/lib/<pkg>/``, which is what ``ros2 run`` runs) with
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and its own ``ROS_DOMAIN_ID``, waits until the
+graph is connected, runs the episodes (seeds ``--seed-base + k``, by default the offline
+evaluation's seeds), prints per-episode success, E and C and a summary, stops everything
+(SIGINT, then SIGTERM, then SIGKILL), reads the MCAP back and plots the run to a PNG. Exits
+non-zero if a node failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+INSTALL = ROOT / "ros_ws" / "install"
+
+
+def executable(package: str, name: str) -> str:
+    path = INSTALL / package / "lib" / package / name
+    if not path.exists():
+        raise FileNotFoundError(f"{path} not found: run bash scripts/bootstrap.sh first")
+    return str(path)
+
+
+@dataclass
+class EpisodeReport:
+    episode: int
+    seed: int
+    success: bool
+    final_distance_m: float
+    performance: float
+    comm_cost: int
+    fields_returned: int
+    lost_agents: list[int]
+    wall_s: float
+
+
+@dataclass
+class GraphOptions:
+    task: str = "pushing"
+    policy: str = str(ROOT / "policies" / "pushing-event")
+    mode: str = "lockstep"
+    speed: float = 1.0
+    mocap_rate_hz: float = 120.0
+    domain_id: int | None = None
+    record: str | None = None
+    log_dir: str = str(ROOT / "runs" / "graph" / "logs")
+    lockstep_timeout_s: float = 2.0
+    failure: str = "config"
+    extra_sim_params: list[str] = field(default_factory=list)
+
+
+class Graph:
+    """The node processes of one run plus the orchestrator's own rclpy node."""
+
+    def __init__(self, options: GraphOptions) -> None:
+        self.options = options
+        self.domain_id = options.domain_id or random.Random(os.getpid()).randint(100, 200)
+        self.env = dict(os.environ)
+        # Loopback only, in our own domain: nothing leaves this machine.
+        self.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        self.env["ROS_DOMAIN_ID"] = str(self.domain_id)
+        self.env.pop("ROS_STATIC_PEERS", None)
+        self.env["PYTHONUNBUFFERED"] = "1"
+        os.environ.update(
+            ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(self.domain_id)
+        )
+        self.processes: dict[str, subprocess.Popen] = {}
+        self.logs: dict[str, Path] = {}
+        self.expected_exit: set[str] = set()
+        self.num_agents = 0
+
+    # ---- processes ------------------------------------------------------------------------
+    def _start(self, name: str, command: list[str]) -> None:
+        log_dir = Path(self.options.log_dir)
+        log_dir.mkdir(parents=True, exist_ok=True)
+        log = log_dir / f"{name}.log"
+        self.logs[name] = log
+        self.processes[name] = subprocess.Popen(
+            command,
+            env=self.env,
+            stdout=log.open("w"),
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+
+    def start(self) -> None:
+        from et_core.config import load_task_config
+
+        o = self.options
+        config = load_task_config(o.task)
+        self.config = config
+        self.num_agents = config.num_agents
+        common = ["--ros-args", "-p", f"task:={o.task}"]
+        self._start(
+            "sim",
+            [
+                executable("et_sim", "sim_node"),
+                *common,
+                "-p",
+                f"mode:={o.mode}",
+                "-p",
+                f"speed:={o.speed}",
+                "-p",
+                f"mocap_rate_hz:={o.mocap_rate_hz}",
+                "-p",
+                f"lockstep_timeout_s:={o.lockstep_timeout_s}",
+                "-p",
+                f"failure:={o.failure}",
+                *o.extra_sim_params,
+            ],
+        )
+        self._start("server", [executable("et_server", "server_node"), *common])
+        if o.record:
+            self._start(
+                "recorder",
+                [
+                    executable("et_server", "recorder_node"),
+                    "--ros-args",
+                    "-p",
+                    f"output:={Path(o.record).resolve()}",
+                ],
+            )
+        for index in range(config.num_agents):
+            self._start(
+                f"agent_{index}",
+                [
+                    executable("et_agent", "agent_node"),
+                    *common,
+                    "-p",
+                    f"agent_index:={index}",
+                    "-p",
+                    f"policy:={Path(o.policy).resolve()}",
+                    "-r",
+                    f"__node:=et_agent_{index}",
+                ],
+            )
+        self._init_ros()
+
+    def _init_ros(self) -> None:
+        import rclpy
+        from et_interfaces.msg import CommCost, EpisodeResult
+        from et_interfaces.srv import ResetEpisode
+        from rclpy.node import Node
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        rclpy.init()
+        self.rclpy = rclpy
+        self.node = Node("et_orchestrator")
+        reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+        self.results: dict[int, object] = {}
+        self.costs: dict[int, int] = {}
+        self.fields: dict[int, int] = {}
+        self.node.create_subscription(
+            EpisodeResult,
+            "/et/episode_result",
+            lambda m: self.results.__setitem__(m.episode, m),
+            reliable,
+        )
+        self.node.create_subscription(CommCost, "/et/comm_cost", self._on_cost, reliable)
+        from et_interfaces.msg import CommEvent
+
+        self.node.create_subscription(CommEvent, "/et/comm_events", self._on_event, reliable)
+        self.sim_reset = self.node.create_client(ResetEpisode, "/et/sim/reset")
+        self.server_reset = self.node.create_client(ResetEpisode, "/et/server/reset")
+
+    def _on_cost(self, msg) -> None:
+        self.costs[msg.episode] = max(self.costs.get(msg.episode, 0), msg.episode_cost)
+
+    def _on_event(self, msg) -> None:
+        if msg.accepted:
+            self.fields[msg.episode] = self.fields.get(msg.episode, 0) + msg.fields_returned
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.rclpy.spin_once(self.node, timeout_sec=min(0.05, max(end - time.monotonic(), 0)))
+
+    def failed_processes(self) -> dict[str, int]:
+        return {
+            name: proc.returncode
+            for name, proc in self.processes.items()
+            if proc.poll() is not None and name not in self.expected_exit
+        }
+
+    def wait_ready(self, timeout_s: float = 60.0) -> None:
+        """Until services answer and every agent, the server and the recorder are connected."""
+        n = self.num_agents
+        deadline = time.monotonic() + timeout_s
+        listeners = n + (1 if self.options.record else 0)
+        while time.monotonic() < deadline:
+            failed = self.failed_processes()
+            if failed:
+                raise RuntimeError(
+                    f"nodes exited during start-up: {failed}; logs in {self.options.log_dir}"
+                )
+            ready = (
+                self.sim_reset.service_is_ready()
+                and self.server_reset.service_is_ready()
+                and self.node.count_publishers("/et/agent_steps") >= n
+                and self.node.count_subscribers("/et/broadcast") >= listeners
+                and self.node.count_subscribers("/et/tick") >= 1 + (1 if self.options.record else 0)
+            )
+            if ready:
+                self.spin_for(1.0)  # let the nodes' own matching settle too
+                return
+            self.spin_for(0.1)
+        raise TimeoutError(f"graph not ready after {timeout_s} s; logs in {self.options.log_dir}")
+
+    def _call(self, client, request, timeout_s: float = 10.0):
+        future = client.call_async(request)
+        deadline = time.monotonic() + timeout_s
+        while not future.done():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"no answer from {client.srv_name}")
+            self.rclpy.spin_once(self.node, timeout_sec=0.05)
+        return future.result()
+
+    def run_episode(self, episode: int, seed: int, timeout_s: float = 600.0) -> EpisodeReport:
+        from et_interfaces.srv import ResetEpisode
+
+        start = time.monotonic()
+        self._call(self.server_reset, ResetEpisode.Request(seed=seed, episode=episode))
+        self._call(self.sim_reset, ResetEpisode.Request(seed=seed, episode=episode))
+        while episode not in self.results:
+            if time.monotonic() - start > timeout_s:
+                raise TimeoutError(f"episode {episode} did not finish within {timeout_s} s")
+            if "sim" in self.failed_processes() or "server" in self.failed_processes():
+                raise RuntimeError(f"a core node died: {self.failed_processes()}")
+            self.rclpy.spin_once(self.node, timeout_sec=0.05)
+        self.spin_for(0.3)  # the last cost and event messages
+        result = self.results[episode]
+        return EpisodeReport(
+            episode=episode,
+            seed=seed,
+            success=bool(result.success),
+            final_distance_m=result.final_distance_m,
+            performance=result.performance,
+            comm_cost=self.costs.get(episode, 0),
+            fields_returned=self.fields.get(episode, 0),
+            lost_agents=list(result.lost_agents),
+            wall_s=time.monotonic() - start,
+        )
+
+    def kill(self, name: str, sig: int = signal.SIGKILL) -> None:
+        """Kill one node (for failure tests); it is then not counted as a failure."""
+        self.expected_exit.add(name)
+        os.killpg(self.processes[name].pid, sig)
+
+    def stop(self, grace_s: float = 10.0) -> dict[str, int]:
+        """SIGINT everything, then escalate; returns the exit codes."""
+        if getattr(self, "node", None) is not None:
+            self.node.destroy_node()
+            self.rclpy.try_shutdown()
+            self.node = None
+        for sig, wait in ((signal.SIGINT, grace_s), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
+            alive = [p for p in self.processes.values() if p.poll() is None]
+            if not alive:
+                break
+            for proc in alive:
+                try:
+                    os.killpg(proc.pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + wait
+            while time.monotonic() < deadline and any(p.poll() is None for p in alive):
+                time.sleep(0.05)
+            if sig != signal.SIGINT and alive:
+                names = [n for n, p in self.processes.items() if p in alive]
+                print(
+                    f"run_graph: escalated to {signal.Signals(sig).name} for {names}",
+                    file=sys.stderr,
+                )
+        return {name: proc.returncode for name, proc in self.processes.items()}
+
+
+def read_recording(path: str | Path) -> dict:
+    """Message counts per topic and payload positions per episode, by an independent decoder."""
+    from mcap_ros2.reader import read_ros2_messages
+
+    counts: dict[str, int] = {}
+    payload: list[tuple[float, float, float]] = []
+    episodes: list[tuple[float, int]] = []
+    for item in read_ros2_messages(str(path)):
+        topic = item.channel.topic
+        counts[topic] = counts.get(topic, 0) + 1
+        if topic.endswith("/payload/pose"):
+            stamp = item.ros_msg.header.stamp
+            position = item.ros_msg.pose.position
+            payload.append((stamp.sec + stamp.nanosec * 1e-9, position.x, position.y))
+        elif topic == "/et/tick" and item.ros_msg.step == 0:
+            stamp = item.ros_msg.header.stamp
+            episodes.append((stamp.sec + stamp.nanosec * 1e-9, item.ros_msg.episode))
+    return {"counts": counts, "payload": payload, "episode_starts": episodes}
+
+
+def plot_run(
+    recording: dict, goal: tuple[float, float], png: str | Path, reports: list[EpisodeReport]
+) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    starts = sorted(recording["episode_starts"]) + [(float("inf"), -1)]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for (t0, episode), (t1, _) in itertools.pairwise(starts):
+        path = [(x, y) for t, x, y in recording["payload"] if t0 - 1e-6 <= t < t1 - 1e-6]
+        if path:
+            xs, ys = zip(*path)
+            ok = next((r.success for r in reports if r.episode == episode), None)
+            ax.plot(xs, ys, lw=1.5, label=f"episode {episode} ({'success' if ok else 'failure'})")
+    ax.add_patch(plt.Circle(goal, 0.2, color="tab:green", alpha=0.2, label="goal (0.2 m)"))
+    ax.plot(*goal, "g*", ms=12)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal")
+    ax.set_title("payload from the recorded mocap stream")
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    fig.savefig(png, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from et_core.evaluate import EVAL_SEED_BASE
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--task", default="pushing")
+    parser.add_argument("--policy", default=str(ROOT / "policies" / "pushing-event"))
+    parser.add_argument(
+        "--comm-mode",
+        default=None,
+        help="check the policy was trained with this mode (event/high/low/none)",
+    )
+    parser.add_argument("--episodes", type=int, default=3)
+    parser.add_argument("--seed-base", type=int, default=EVAL_SEED_BASE)
+    parser.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
+    parser.add_argument("--speed", type=float, default=1.0, help="realtime: multiple of real time")
+    parser.add_argument("--mocap-rate", type=float, default=120.0)
+    parser.add_argument("--domain-id", type=int, default=None)
+    parser.add_argument("--out", default=str(ROOT / "runs" / "graph"))
+    parser.add_argument("--no-record", action="store_true")
+    args = parser.parse_args(argv)
+
+    from et_core.policy import load_policy
+
+    policy = load_policy(args.policy)
+    if args.comm_mode and policy.comm_mode != args.comm_mode:
+        print(
+            f"run_graph: {args.policy} was trained with comm mode {policy.comm_mode}, "
+            f"not {args.comm_mode}",
+            file=sys.stderr,
+        )
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    record = None if args.no_record else str(out / "run.mcap")
+    options = GraphOptions(
+        task=args.task,
+        policy=args.policy,
+        mode=args.mode,
+        speed=args.speed,
+        mocap_rate_hz=args.mocap_rate,
+        domain_id=args.domain_id,
+        record=record,
+        log_dir=str(out / "logs"),
+    )
+    graph = Graph(options)
+    reports: list[EpisodeReport] = []
+    failure = None
+    try:
+        graph.start()
+        print(f"run_graph: domain {graph.domain_id}, loopback only; waiting for the graph ...")
+        graph.wait_ready()
+        for k in range(args.episodes):
+            report = graph.run_episode(k, args.seed_base + k)
+            reports.append(report)
+            print(
+                f"episode {k:3d} seed {report.seed}: success {int(report.success)}  "
+                f"E {report.performance:8.2f}  C {report.comm_cost:5d}  "
+                f"final distance {report.final_distance_m:.3f} m  ({report.wall_s:.1f} s)"
+                + (f"  lost agents {report.lost_agents}" if report.lost_agents else ""),
+                flush=True,
+            )
+    except (RuntimeError, TimeoutError) as error:
+        failure = str(error)
+        print(f"run_graph: {error}", file=sys.stderr)
+    finally:
+        codes = graph.stop()
+    bad = {name: code for name, code in codes.items() if code not in (0, None)}
+    if reports:
+        n = len(reports)
+        print(
+            f"summary: {n} episodes, success {sum(r.success for r in reports) / n:.2f}, "
+            f"mean E {sum(r.performance for r in reports) / n:.2f}, "
+            f"mean C {sum(r.comm_cost for r in reports) / n:.1f}"
+        )
+        (out / "episodes.json").write_text(json.dumps([asdict(r) for r in reports], indent=2))
+    if record and Path(record).exists():
+        recording = read_recording(record)
+        print("recorded:", ", ".join(f"{t} {c}" for t, c in sorted(recording["counts"].items())))
+        plot_run(recording, tuple(graph.config.episode.goal_m), out / "run.png", reports)
+        print(f"wrote {record} and {out / 'run.png'}")
+    if bad:
+        print(
+            f"run_graph: nodes exited with errors: {bad}; logs in {options.log_dir}",
+            file=sys.stderr,
+        )
+    return 1 if (bad or failure) else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

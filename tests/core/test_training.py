@@ -1,0 +1,410 @@
+"""Training end to end at toy budgets: the CLI, checkpoints, determinism, policy files, plots.
+
+Every run here is tiny (10-step episodes, 4 parallel envs, 16-unit networks), so each test takes
+a second or two; none of them checks that anything is learned.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import importlib.util
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from et_core import plots
+from et_core.config import load_task_config
+from et_core.maddpg import MADDPGConfig
+from et_core.policy import PolicyError, load_policy
+from et_core.rollout import run_episodes
+from et_core.train import LOG_COLUMNS, TrainConfig, Trainer
+
+ROOT = Path(__file__).resolve().parents[2]
+TINY = {"timing.episode_steps": 10}
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def tiny_config(**changes) -> TrainConfig:
+    """4 envs x 10 steps = 40 transitions a batch; updates start after the first batch."""
+    base = TrainConfig(
+        task="transport",
+        comm_mode="event",
+        seed=0,
+        num_envs=4,
+        total_episodes=8,
+        learning_starts=40,
+        eval_every_episodes=8,
+        eval_episodes=4,
+        checkpoint_every_episodes=8,
+        threads=1,
+        task_overrides=dict(TINY),
+        maddpg=MADDPGConfig(batch_size=32, buffer_size=2000, hidden=16, layers=2),
+    )
+    return dataclasses.replace(base, **changes)
+
+
+def read_rows(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as stream:
+        return list(csv.DictReader(stream))
+
+
+def assert_same(a, b, where: str = "state") -> None:
+    """Exact equality of nested state dicts (tensors, numbers, lists, dicts)."""
+    if isinstance(a, torch.Tensor):
+        assert isinstance(b, torch.Tensor), where
+        assert a.dtype == b.dtype and a.shape == b.shape, where
+        assert torch.equal(a, b), where
+    elif isinstance(a, dict):
+        assert isinstance(b, dict) and a.keys() == b.keys(), where
+        for key in a:
+            assert_same(a[key], b[key], f"{where}.{key}")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for index, (x, y) in enumerate(zip(a, b)):
+            assert_same(x, y, f"{where}[{index}]")
+    else:
+        assert a == b, where
+
+
+def parameters(trainer: Trainer) -> dict[str, torch.Tensor]:
+    learner = trainer.learner
+    return {
+        **{f"actor.{k}": v for k, v in learner.actor.state_dict().items()},
+        **{f"critic.{k}": v for k, v in learner.critic.state_dict().items()},
+    }
+
+
+@pytest.fixture(scope="module")
+def tiny_runs(tmp_path_factory) -> dict[str, Path]:
+    """Run directories of a few toy trainings, shared by the policy-file and plot tests."""
+    root = tmp_path_factory.mktemp("runs")
+    torch.set_num_threads(1)
+    specs = {
+        "transport-event-s0": tiny_config(total_episodes=16),
+        "transport-event-s1": tiny_config(total_episodes=16, seed=1),
+        "transport-high-s0": tiny_config(total_episodes=16, comm_mode="high"),
+        # 30 steps of 0.25 s: the failure at t = 5 s (step 20) happens inside the episode.
+        "pushing-event-s0": tiny_config(
+            task="pushing",
+            total_episodes=4,
+            learning_starts=10**6,
+            eval_every_episodes=0,
+            task_overrides={"timing.episode_steps": 30},
+        ),
+    }
+    for name, config in specs.items():
+        Trainer(config, root / name).train(progress=False)
+    return {name: root / name for name in specs}
+
+
+# ---- the CLI ---------------------------------------------------------------------------------
+def test_train_cli_end_to_end(tmp_path):
+    out = tmp_path / "run"
+    command = [
+        sys.executable,
+        "-m",
+        "et_core.train",
+        "--task",
+        "transport",
+        "--comm-mode",
+        "event",
+        "--seed",
+        "3",
+        "--out",
+        str(out),
+        "--num-envs",
+        "4",
+        "--episodes",
+        "16",
+        "--learning-starts",
+        "40",
+        "--eval-every",
+        "8",
+        "--eval-episodes",
+        "4",
+        "--checkpoint-every",
+        "8",
+        "--threads",
+        "1",
+        "--batch-size",
+        "32",
+        "--buffer-size",
+        "2000",
+        "--task-overrides",
+        json.dumps(TINY),
+        "--no-progress",
+    ]
+    result = subprocess.run(command, capture_output=True, text=True, timeout=120, check=False)
+    assert result.returncode == 0, result.stderr
+    assert "policy written to" in result.stdout
+
+    with (out / "log.csv").open(newline="") as stream:
+        assert next(csv.reader(stream)) == list(LOG_COLUMNS)
+    rows = read_rows(out / "log.csv")
+    assert [int(r["episodes"]) for r in rows] == [4, 8, 12, 16]
+    assert [int(r["env_steps"]) for r in rows] == [40, 80, 120, 160]
+    assert [r["eval_success"] != "" for r in rows] == [False, True, False, True]
+    assert int(rows[-1]["updates"]) > 0
+    assert (out / "checkpoint.pt").is_file()
+    assert (out / "policy" / "policy.json").is_file()
+    assert (out / "policy" / "actor.pt").is_file()
+
+    config = load_task_config("transport", TINY)
+    policy = load_policy(out / "policy", config)
+    meta = policy.metadata
+    assert (meta["task"], meta["comm_mode"], meta["seed"]) == ("transport", "event", 3)
+    assert meta["episodes"] == 16 and meta["env_steps"] == 160
+    assert meta["train_config"]["task_overrides"] == TINY
+    assert meta["evaluation"]["episodes"] == 4
+    from et_core.envs import make_env
+
+    batch = run_episodes(make_env(config, 2, comm_mode="event"), policy, [0, 1])
+    assert torch.isfinite(batch.performance).all()
+
+
+# ---- checkpoints ---------------------------------------------------------------------------
+def test_checkpoint_reload_resume(tmp_path):
+    first = Trainer(tiny_config(total_episodes=8), tmp_path)
+    first.train(progress=False)
+    assert first.episodes == 8 and first.env_steps == 80 and first.learner.updates > 0
+
+    second = Trainer(tiny_config(total_episodes=16), tmp_path)
+    second.load_checkpoint(tmp_path / "checkpoint.pt")
+    assert_same(second.learner.state_dict(), first.learner.state_dict(), "learner")
+    assert (second.episodes, second.env_steps, second.wall_s) == (
+        first.episodes,
+        first.env_steps,
+        first.wall_s,
+    )
+    assert_same(second.noise_generator.get_state(), first.noise_generator.get_state())
+    assert_same(second.sample_generator.get_state(), first.sample_generator.get_state())
+
+    updates_before = second.learner.updates
+    second.train(progress=False)
+    assert second.episodes == 16 and second.env_steps == 160
+    assert second.learner.updates > updates_before
+    rows = read_rows(tmp_path / "log.csv")
+    assert [int(r["episodes"]) for r in rows] == [4, 8, 12, 16]  # appended, not restarted
+    assert json.loads((tmp_path / "policy" / "policy.json").read_text())["episodes"] == 16
+
+
+def test_checkpoint_of_another_run_is_refused(tmp_path):
+    Trainer(tiny_config(total_episodes=4), tmp_path).train(progress=False)
+    other = Trainer(tiny_config(seed=1), tmp_path / "other")
+    with pytest.raises(ValueError, match="seed"):
+        other.load_checkpoint(tmp_path / "checkpoint.pt")
+
+
+# ---- determinism ---------------------------------------------------------------------------
+def _train(tmp: Path, seed: int) -> tuple[Trainer, list[dict[str, str]]]:
+    trainer = Trainer(tiny_config(seed=seed, eval_every_episodes=0), tmp)
+    trainer.train(progress=False)
+    return trainer, read_rows(tmp / "log.csv")
+
+
+def test_same_seed_same_run_and_other_seed_differs(tmp_path):
+    keys = ("episodes", "updates", "train_performance", "train_comm_cost", "critic_loss")
+    keys += ("actor_loss",)
+    a, log_a = _train(tmp_path / "a", seed=5)
+    b, log_b = _train(tmp_path / "b", seed=5)
+    c, log_c = _train(tmp_path / "c", seed=6)
+    assert a.learner.updates > 0
+    assert [[r[k] for k in keys] for r in log_a] == [[r[k] for k in keys] for r in log_b]
+    assert_same(parameters(a), parameters(b), "parameters")
+    assert_same(a.learner.state_dict(), b.learner.state_dict(), "learner")
+    assert [r["critic_loss"] for r in log_a] != [r["critic_loss"] for r in log_c]
+    pa, pc = parameters(a), parameters(c)
+    assert any(not torch.equal(pa[k], pc[k]) for k in pa)
+
+
+# ---- policy files --------------------------------------------------------------------------
+@pytest.fixture
+def policy_copy(tiny_runs, tmp_path) -> Path:
+    """A private copy of a tiny transport event policy, free to corrupt."""
+    target = tmp_path / "policy"
+    shutil.copytree(tiny_runs["transport-event-s0"] / "policy", target)
+    return target
+
+
+def _edit_metadata(directory: Path, edit) -> None:
+    path = directory / "policy.json"
+    metadata = json.loads(path.read_text())
+    edit(metadata)
+    path.write_text(json.dumps(metadata))
+
+
+def test_policy_loads_against_its_task(policy_copy):
+    policy = load_policy(policy_copy, load_task_config("transport", TINY))
+    assert policy.comm_mode == "event"
+
+
+def test_policy_of_another_task_is_refused(policy_copy):
+    with pytest.raises(PolicyError, match=r"task is 'transport' but the task 'pushing'"):
+        load_policy(policy_copy, load_task_config("pushing"))
+
+
+def test_policy_of_another_team_size_is_refused(policy_copy):
+    config = load_task_config("transport", {**TINY, "agents.count": 3})
+    with pytest.raises(PolicyError, match=r"num_agents is 4 .*\(N = 3\) needs 3"):
+        load_policy(policy_copy, config)
+
+
+def test_corrupted_weights_are_refused(policy_copy):
+    actor = policy_copy / "actor.pt"
+    data = bytearray(actor.read_bytes())
+    middle = len(data) // 2
+    data[middle : middle + 8] = bytes(b ^ 0xFF for b in data[middle : middle + 8])
+    actor.write_bytes(bytes(data))
+    with pytest.raises(PolicyError, match="SHA-256 differs from policy.json"):
+        load_policy(policy_copy)
+
+
+def test_unloadable_weights_with_matching_hash_are_refused(policy_copy):
+    import hashlib
+
+    actor = policy_copy / "actor.pt"
+    actor.write_bytes(actor.read_bytes()[:100])  # truncated, then re-hashed
+    digest = hashlib.sha256(actor.read_bytes()).hexdigest()
+    _edit_metadata(policy_copy, lambda m: m.update(actor_sha256=digest))
+    with pytest.raises(PolicyError, match="cannot load actor weights"):
+        load_policy(policy_copy)
+
+
+def test_malformed_policy_json_is_refused(policy_copy):
+    (policy_copy / "policy.json").write_text('{"format_version": 1, "task": ')
+    with pytest.raises(PolicyError, match="policy.json: not valid JSON"):
+        load_policy(policy_copy)
+
+
+def test_wrong_format_version_is_refused(policy_copy):
+    _edit_metadata(policy_copy, lambda m: m.update(format_version=2))
+    with pytest.raises(PolicyError, match="format_version 2, this code reads 1"):
+        load_policy(policy_copy)
+
+
+def test_missing_metadata_key_and_missing_files_are_refused(policy_copy, tmp_path):
+    _edit_metadata(policy_copy, lambda m: m.pop("obs_dim"))
+    with pytest.raises(PolicyError, match="missing key 'obs_dim'"):
+        load_policy(policy_copy)
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(PolicyError, match="needs policy.json and actor.pt"):
+        load_policy(tmp_path / "empty")
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=AttributeError,
+    reason="policy.load_policy calls metadata.get on any JSON value: a JSON array raises "
+    "AttributeError, not PolicyError",
+)
+def test_policy_json_that_is_not_an_object_is_refused(policy_copy):
+    (policy_copy / "policy.json").write_text("[1, 2, 3]")
+    with pytest.raises(PolicyError):
+        load_policy(policy_copy)
+
+
+# ---- plots ---------------------------------------------------------------------------------
+def assert_png(path: Path, min_bytes: int = 10_000) -> None:
+    assert path.is_file(), path
+    data = path.read_bytes()
+    assert data[:8] == PNG_SIGNATURE, path
+    assert len(data) > min_bytes, f"{path}: only {len(data)} bytes"
+
+
+def test_learning_curve_pngs(tiny_runs, tmp_path):
+    paths = plots.plot_learning_curves(
+        {
+            "event": [tiny_runs["transport-event-s0"], tiny_runs["transport-event-s1"]],
+            "high": [tiny_runs["transport-high-s0"] / "log.csv"],
+        },
+        tmp_path / "img" / "transport",
+        title="Transport",
+    )
+    names = sorted(p.name for p in paths)
+    assert names == [
+        "transport-comm_cost.png",
+        "transport-performance.png",
+        "transport-success.png",
+    ]
+    for path in paths:
+        assert_png(path, min_bytes=20_000)
+
+
+def test_learning_curves_cli(tiny_runs, tmp_path, capsys):
+    event = f"{tiny_runs['transport-event-s0']},{tiny_runs['transport-event-s1']}"
+    code = plots.main(
+        ["curves", "--run", f"event={event}", "--out", str(tmp_path / "c"), "--comm-scale", "log"]
+    )
+    assert code == 0
+    printed = capsys.readouterr().out.split()
+    assert str(tmp_path / "c-performance.png") in printed
+    assert_png(tmp_path / "c-comm_cost.png")
+
+
+def test_read_log_keeps_the_rows_written_after_a_resume(tmp_path):
+    lines = ["episodes,train_performance,eval_success"]
+    lines += ["4,-1,", "8,-2,0.5", "12,-3,", "8,-20,0.25", "12,-30,", "16,-40,1"]
+    (tmp_path / "log.csv").write_text("\n".join(lines) + "\n")
+    log = plots.read_log(tmp_path)
+    assert log["episodes"].tolist() == [4, 8, 12, 16]
+    assert log["train_performance"].tolist() == [-1, -20, -30, -40]
+    assert log["eval_success"][[1, 3]].tolist() == [0.25, 1.0]
+
+
+def test_trajectory_png(tiny_runs, tmp_path):
+    paths = plots.plot_trajectories(
+        [tiny_runs["transport-event-s0"] / "policy", "heuristic:transport"],
+        tmp_path / "trajectories.png",
+        labels=["tiny event", "heuristic"],
+        episodes=4,
+        task_config=load_task_config("transport", TINY),
+    )
+    assert paths == [tmp_path / "trajectories.png"]
+    assert_png(paths[0], min_bytes=20_000)
+
+
+def test_topology_png_on_pushing_with_failure(tiny_runs, tmp_path):
+    # No task_config: the 30-step config recorded in policy.json is used.
+    for mode in ("window", "snapshot"):
+        paths = plots.plot_topology(
+            tiny_runs["pushing-event-s0"] / "policy", tmp_path / f"topology-{mode}.png", mode=mode
+        )
+        assert paths == [tmp_path / f"topology-{mode}.png"]
+        assert_png(paths[0], min_bytes=30_000)
+
+
+def test_policy_task_config_is_the_recorded_one(tiny_runs):
+    config = plots.policy_task_config(tiny_runs["pushing-event-s0"] / "policy")
+    assert config == load_task_config("pushing", {"timing.episode_steps": 30})
+
+
+# ---- the results page ----------------------------------------------------------------------
+def test_make_results_smoke(tiny_runs, tmp_path):
+    spec = importlib.util.spec_from_file_location(
+        "make_results", ROOT / "scripts" / "make_results.py"
+    )
+    make_results = importlib.util.module_from_spec(spec)
+    sys.modules["make_results"] = make_results  # dataclasses look their module up
+    try:
+        spec.loader.exec_module(make_results)
+    finally:
+        del sys.modules["make_results"]
+    policies = tmp_path / "policies"
+    shutil.copytree(tiny_runs["transport-event-s0"] / "policy", policies / "transport-event")
+    shutil.copy(tiny_runs["transport-event-s0"] / "log.csv", policies / "transport-event")
+    out = tmp_path / "docs" / "results.md"
+    argv = ["--episodes", "4", "--trajectory-episodes", "3", "--policies", str(policies)]
+    argv += ["--runs", str(tmp_path / "no-runs"), "--out", str(out)]
+    assert make_results.main(argv) == 0
+    page = out.read_text()
+    assert "| 0.99 | 0.87 | 0.84 | 0.99 |" in page  # the paper's Table III
+    assert "`transport-high`, `pushing-event`" in page  # missing ones are listed
+    assert "(shipped log)" in page
+    for name in ("transport-curves-performance.png", "transport-trajectories.png"):
+        assert_png(out.parent / "img" / name)
+        assert f"(img/{name})" in page
