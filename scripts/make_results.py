@@ -510,7 +510,8 @@ def main(argv: list[str] | None = None) -> int:
         (
             "C (eq. 10) counts every received field per episode, own fields (j = i) included. The "
             "schedule row is what the fixed schedules must give by construction "
-            f"(T = {pushing.timing.episode_steps} steps, N = {pushing.num_agents}, L = 6)."
+            f"(T = {pushing.timing.episode_steps} steps, N = {pushing.num_agents}, "
+            f"L = {make_env(pushing, 1, 'none').num_fields})."
         ),
         "",
     ]

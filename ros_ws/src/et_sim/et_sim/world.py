@@ -27,6 +27,19 @@ from et_core.physics import circle_circle_forces, circle_square_contact
 CONTACT_MODELS = ("spring", "rigid")
 
 
+def _collision_force(body: pymunk.Body, dt: float) -> np.ndarray:
+    """Mean force [N] the collisions of the last step exerted on ``body``."""
+    total = np.zeros(2)
+
+    def add(arbiter: pymunk.Arbiter) -> None:
+        impulse = np.array(arbiter.total_impulse)
+        # total_impulse acts on the arbiter's first body; the second feels the opposite.
+        total[:] += impulse if arbiter.bodies[0] is body else -impulse
+
+    body.each_arbiter(add)
+    return total / dt
+
+
 def _keep_position(body: pymunk.Body, dt: float) -> None:
     """Position function that leaves the pose alone: :meth:`PushingWorld.step` integrates it."""
 
@@ -54,12 +67,15 @@ class PushingWorld:
         )
         self.space = pymunk.Space()
         self.space.iterations = 20
+        # pymunk's default slop (0.1) is in screen units; here units are metres.
+        self.space.collision_slop = 0.001
         payload = cfg.payload
         self.payload = pymunk.Body(payload.mass_kg, payload.inertia_kgm2)
         self.payload.position = tuple(cfg.episode.payload_position_m)
         self.payload.angle = float(yaw)
         self.payload.velocity_func = self._payload_velocity
-        self.payload.position_func = _keep_position
+        if self.contact_model == "spring":
+            self.payload.position_func = _keep_position
         half = payload.side_m / 2
         box = pymunk.Poly(
             self.payload, [(-half, -half), (half, -half), (half, half), (-half, half)]
@@ -71,7 +87,8 @@ class PushingWorld:
         for position, heading in zip(cfg.robots.initial_positions_m, cfg.robots.initial_yaws_rad):
             body = pymunk.Body(cfg.robots.mass_kg, cfg.robots.inertia_kgm2)
             body.position, body.angle = tuple(position), float(heading)
-            body.position_func = _keep_position
+            if self.contact_model == "spring":
+                body.position_func = _keep_position
             circle = pymunk.Circle(body, cfg.robots.radius_m)
             self.space.add(body, circle)
             self.robots.append(body)
@@ -82,6 +99,7 @@ class PushingWorld:
             shape.friction = 0.0
         self.time_s = 0.0
         self.applied_input = np.zeros((cfg.robots.count, 2))
+        self._rigid_contact = np.zeros((cfg.robots.count, 2))
 
     def _add_floor_friction(self, body: pymunk.Body, coulomb_force_per_g: float) -> None:
         pivot = pymunk.PivotJoint(self.space.static_body, body, (0, 0), (0, 0))
@@ -141,7 +159,9 @@ class PushingWorld:
             self.payload.force = tuple(payload_force)
             self.payload.torque = payload_torque
         else:
-            contact = np.zeros((len(self.robots), 2))
+            # The wheels compensate last step's collision forces, as they compensate the
+            # springs' forces in the spring model.
+            contact = self._rigid_contact
         for index, body in enumerate(self.robots):
             heading = np.array([math.cos(body.angle), math.sin(body.angle)])
             lateral = np.array([-heading[1], heading[0]])
@@ -160,12 +180,16 @@ class PushingWorld:
                 )
             )
         self.space.step(dt)
+        if self.contact_model == "rigid":
+            self._rigid_contact = np.array([_collision_force(body, dt) for body in self.robots])
         # Positions are integrated here with the new velocities (semi-implicit Euler, as the
         # batched simulator does); pymunk's own order (positions with the old velocities,
         # then velocities) lags the spring forces a step and makes the stiff contacts ring.
-        for body in (self.payload, *self.robots):
-            body.position = body.position + body.velocity * dt
-            body.angle = body.angle + body.angular_velocity * dt
+        # (Rigid contacts keep pymunk's order: its overlap correction lives in that step.)
+        if self.contact_model == "spring":
+            for body in (self.payload, *self.robots):
+                body.position = body.position + body.velocity * dt
+                body.angle = body.angle + body.angular_velocity * dt
         self.time_s += dt
         self.applied_input = u.copy()
 

@@ -1,0 +1,201 @@
+"""The graph's plain classes (no ROS): they reproduce the batched simulator exactly."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+from et_agent.agent_logic import AgentLogic
+from et_core.config import load_task_config
+from et_core.envs import make_env
+from et_core.heuristics import pushing_heuristic
+from et_core.mocap import PoseTrack
+from et_core.observation import WorldEstimate, assemble_observation
+from et_server.server_logic import ObservationServer
+from et_sim.sim_logic import PushingSimulation, mocap_stamps
+from et_sim.world import PushingWorld
+
+BODIES = ["payload", "robot_0", "robot_1", "robot_2"]
+
+
+@pytest.fixture
+def pushing():
+    return load_task_config("pushing")
+
+
+def test_pymunk_world_matches_the_batched_simulator(pushing):
+    for seed in (0, 1):
+        env = make_env(pushing, 1, comm_mode="none", dtype=torch.float64)
+        env.reset([seed])
+        world = PushingWorld(pushing, "spring")
+        world.reset(seed)
+        worst = 0.0
+        for _ in range(pushing.timing.episode_steps):
+            env.step(pushing_heuristic(env))
+            for _ in range(pushing.timing.substeps):
+                world.step(env.last_input[0].numpy())
+            error = np.hypot(*(env.position[0].numpy() - np.array(world.payload.position)))
+            worst = max(worst, error)
+            assert np.allclose(
+                env.robot_position[0].numpy(), [tuple(r.position) for r in world.robots], atol=1e-9
+            )
+        assert worst < 1e-9
+
+
+def test_rigid_contacts_keep_robots_out_of_the_payload(pushing):
+    from et_core.physics import circle_square_contact
+
+    world = PushingWorld(pushing, "rigid")
+    world.reset(0)
+    deepest = 0.0
+    for _ in range(100):
+        world.step(np.array([[0.2, 0.0]] * 3))
+        p = world.payload
+        rel = [(r.position - p.position).rotated(-p.angle) for r in world.robots]
+        qx = torch.tensor([[v.x for v in rel]], dtype=torch.float64)
+        qy = torch.tensor([[v.y for v in rel]], dtype=torch.float64)
+        fx, fy, _ = circle_square_contact(qx, qy, 0.25, 0.1, 1.0)  # stiffness 1: |f| = depth
+        deepest = max(deepest, float(torch.hypot(fx, fy).max()))
+    # They touch it, and pymunk keeps them out (a few cm of soft overlap under 8 N of drive;
+    # without contacts they would drive straight through, 20 cm deep).
+    assert 0.0 < deepest < 0.03
+
+
+def _world_from_env(env) -> WorldEstimate:
+    return WorldEstimate(
+        payload_xy=env.position[0].numpy(),
+        payload_yaw=float(env.yaw[0]),
+        payload_velocity=env.velocity[0].numpy(),
+        payload_yaw_rate=float(env.yaw_rate[0]),
+        robot_xy=env.robot_position[0].numpy(),
+        robot_yaw=env.robot_yaw[0].numpy(),
+        robot_velocity=env.robot_velocity[0].numpy(),
+        robot_yaw_rate=env.robot_yaw_rate[0].numpy(),
+        applied_input=env.last_input[0].numpy(),
+    )
+
+
+def test_server_and_assembly_reproduce_env_observations(pushing):
+    """Fields served for the env's own receive mask give exactly env.observe()."""
+    env = make_env(pushing, 1, comm_mode="event", dtype=torch.float64)
+    env.reset([3])
+    generator = torch.Generator().manual_seed(0)
+    server = ObservationServer(pushing, BODIES)
+    for step in range(30):
+        actions = pushing_heuristic(env)
+        actions[..., 2:] = torch.rand(1, 3, 9, generator=generator, dtype=torch.float64) * 2 - 1
+        result = env.step(actions)
+        snapshot_step = step + 1
+        server.snapshot = None
+        server.builder_env_state = None
+        world = _world_from_env(env)
+        broadcast, fields = server.builder.build(world)
+        server.snapshot = type("S", (), {})()
+        from et_server.server_logic import Snapshot
+
+        server.snapshot = Snapshot(0, snapshot_step, 0.0, broadcast, fields, [])
+        mask = env.held_mask[0].numpy()  # (N, N, L): what the env delivers for this step
+        for i in range(3):
+            w = mask[i].any(axis=1)
+            z = mask[i].any(axis=0)
+            assert np.array_equal(mask[i], w[:, None] & z[None, :])  # it is an outer product
+            answer = server.handle_request(i, snapshot_step, w.tolist(), z.tolist())
+            assert answer.accepted, answer.error
+            assert answer.fields_returned == int(mask[i].sum())
+            obs = assemble_observation(
+                broadcast,
+                answer.own_values,
+                answer.values.reshape(3, -1),
+                answer.received.reshape(3, -1),
+                server.layout,
+            )
+            np.testing.assert_allclose(obs, result.obs[0, i].numpy(), atol=1e-6)
+
+
+def test_server_rejects_bad_requests_and_poses(pushing):
+    server = ObservationServer(pushing, BODIES)
+    assert not server.handle_request(0, 0, [True] * 3, [True] * 6).accepted  # no snapshot yet
+    for name in BODIES:
+        assert server.on_pose(name, 0.0, 0.0, 0.0, 0.0) is None
+    server.freeze(0, 0.0)
+    answer = server.handle_request(7, 0, [True] * 3, [True] * 6)
+    assert not answer.accepted and "unknown requester id 7" in answer.error
+    answer = server.handle_request(0, 0, [True] * 2, [True] * 6)
+    assert not answer.accepted and "agent_mask has length 2, expected N = 3" in answer.error
+    answer = server.handle_request(0, 0, [True] * 3, [True] * 5)
+    assert not answer.accepted and "field_mask has length 5, expected L = 6" in answer.error
+    answer = server.handle_request(0, 4, [True] * 3, [True] * 6)
+    assert not answer.accepted and "the snapshot is step 0" in answer.error
+    assert server.handle_request(0, 0, [True, False, False], [True] + [False] * 5).accepted
+    answer = server.handle_request(0, 0, [True] * 3, [True] * 6)
+    assert not answer.accepted and "already requested step 0" in answer.error
+    assert server.ledger.episode_cost == 1  # rejected requests cost nothing
+    error = server.on_pose("robot_1", 0.1, math.nan, 0.0, 0.0)
+    assert error and "non-finite" in error and server.rejected_poses == 1
+    assert "unknown body" in server.on_pose("robot_9", 0.1, 0.0, 0.0, 0.0)
+
+
+def test_stale_robot_is_not_delivered(pushing):
+    server = ObservationServer(pushing, BODIES, stale_after_s=0.5)
+    for name in BODIES:
+        server.on_pose(name, 0.0, 0.0, 0.0, 0.0)
+    for name in ("payload", "robot_0", "robot_2"):
+        server.on_pose(name, 1.0, 0.0, 0.0, 0.0)
+    snapshot = server.freeze(4, 1.0)
+    assert snapshot.stale_bodies == ["robot_1"]
+    answer = server.handle_request(0, 4, [True] * 3, [True] * 6)
+    assert answer.accepted and "stale pose" in answer.error
+    received = answer.received.reshape(3, 6)
+    assert received[0].all() and received[2].all() and not received[1].any()
+    assert answer.fields_returned == 12
+
+
+def test_pose_track_estimates_velocity_and_unwraps_yaw():
+    track = PoseTrack(window=2)
+    track.add(0.0, 1.0, 2.0, math.pi - 0.01)
+    track.add(0.5, 1.5, 1.0, -math.pi + 0.01)  # crossed +-pi: yaw rate +0.04 rad/s, not -12
+    xy, yaw, velocity, yaw_rate = track.estimate()
+    assert np.allclose(velocity, [1.0, -2.0]) and yaw_rate == pytest.approx(0.04)
+    with pytest.raises(ValueError, match="older"):
+        track.add(0.2, 0.0, 0.0, 0.0)
+
+
+def test_agent_schedules_and_event_requests(pushing, tmp_path):
+    from et_core.envs import make_env as _make
+    from et_core.networks import Actor
+    from et_core.policy import load_policy, save_policy
+
+    env = _make(pushing, 1, comm_mode="event")
+    torch.manual_seed(0)
+    actor = Actor(3, env.obs_dim, env.action_dim)
+    save_policy(tmp_path / "p", actor, env, "event", 64, 4, {})
+    policy = load_policy(tmp_path / "p", pushing)
+    agent = AgentLogic(1, pushing, policy, env.field_layout)
+    w, z = agent.request_for(0)
+    assert not w.any() and not z.any()  # nothing chosen yet at step 0
+    obs = env.reset([0])
+    decision = agent.decide(
+        env.broadcast()[0].numpy(),
+        env.agent_fields()[0, 1].numpy(),
+        -np.ones((3, 8)),
+        np.zeros((3, 6), dtype=bool),
+    )
+    np.testing.assert_allclose(decision.observation, obs[0, 1].numpy(), atol=1e-6)
+    w, z = agent.request_for(1)
+    assert np.array_equal(w, decision.c > 0) and np.array_equal(z, decision.d > 0)
+    high = AgentLogic(0, pushing, policy, env.field_layout)
+    high.mode = "low"
+    assert high.request_for(20)[0].all() and not high.request_for(21)[0].any()
+
+
+def test_simulation_failure_and_mocap_grid(pushing):
+    sim = PushingSimulation(pushing)
+    sim.reset(seed=0, episode=0, start_s=10.0)
+    assert sim.applied_inputs(np.full((3, 2), 0.1))[0].tolist() == [0.1, 0.1]
+    sim.step = sim.failure_step
+    assert sim.applied_inputs(np.full((3, 2), 0.1))[0].tolist() == [0.0, 0.0]
+    assert sim.applied_inputs(np.full((3, 2), 9.0))[1].tolist() == [0.2, 0.5]  # clamped
+    stamps = mocap_stamps(10.0, 10.05, 120.0, 10.0)
+    assert len(stamps) == 6 and stamps[-1] == pytest.approx(10.05)
