@@ -13,7 +13,7 @@ from et_core.envs import make_env
 from et_core.heuristics import pushing_heuristic
 from et_core.mocap import PoseTrack
 from et_core.observation import WorldEstimate, assemble_observation
-from et_server.server_logic import ObservationServer
+from et_server.server_logic import ObservationServer, Snapshot
 from et_sim.sim_logic import PushingSimulation, mocap_stamps
 from et_sim.world import PushingWorld
 
@@ -88,13 +88,7 @@ def test_server_and_assembly_reproduce_env_observations(pushing):
         actions[..., 2:] = torch.rand(1, 3, 9, generator=generator, dtype=torch.float64) * 2 - 1
         result = env.step(actions)
         snapshot_step = step + 1
-        server.snapshot = None
-        server.builder_env_state = None
-        world = _world_from_env(env)
-        broadcast, fields = server.builder.build(world)
-        server.snapshot = type("S", (), {})()
-        from et_server.server_logic import Snapshot
-
+        broadcast, fields = server.builder.build(_world_from_env(env))
         server.snapshot = Snapshot(0, snapshot_step, 0.0, broadcast, fields, [])
         mask = env.held_mask[0].numpy()  # (N, N, L): what the env delivers for this step
         for i in range(3):
@@ -156,7 +150,7 @@ def test_pose_track_estimates_velocity_and_unwraps_yaw():
     track = PoseTrack(window=2)
     track.add(0.0, 1.0, 2.0, math.pi - 0.01)
     track.add(0.5, 1.5, 1.0, -math.pi + 0.01)  # crossed +-pi: yaw rate +0.04 rad/s, not -12
-    xy, yaw, velocity, yaw_rate = track.estimate()
+    _, _, velocity, yaw_rate = track.estimate()
     assert np.allclose(velocity, [1.0, -2.0]) and yaw_rate == pytest.approx(0.04)
     with pytest.raises(ValueError, match="older"):
         track.add(0.2, 0.0, 0.0, 0.0)
