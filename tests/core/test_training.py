@@ -296,15 +296,9 @@ def test_missing_metadata_key_and_missing_files_are_refused(policy_copy, tmp_pat
         load_policy(tmp_path / "empty")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AttributeError,
-    reason="policy.load_policy calls metadata.get on any JSON value: a JSON array raises "
-    "AttributeError, not PolicyError",
-)
 def test_policy_json_that_is_not_an_object_is_refused(policy_copy):
     (policy_copy / "policy.json").write_text("[1, 2, 3]")
-    with pytest.raises(PolicyError):
+    with pytest.raises(PolicyError, match="must hold a JSON object"):
         load_policy(policy_copy)
 
 

@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass
 
 import torch
 
-from et_core.config import TaskConfig, load_task_config
+from et_core.config import TaskConfig, config_from_dict, load_task_config
 from et_core.envs import make_env
 from et_core.rollout import Policy, run_episodes
 
@@ -100,7 +100,13 @@ def main(argv: list[str] | None = None) -> int:
             result = evaluate(heuristic_for(env), config, mode, args.episodes)
         else:
             policy = load_policy(name)
-            config = load_task_config(policy.metadata["task"])
+            recorded = policy.metadata.get("task_config")
+            # Evaluate on the task the policy was trained on (overrides included).
+            config = (
+                config_from_dict(recorded)
+                if recorded
+                else load_task_config(policy.metadata["task"])
+            )
             policy = load_policy(name, config)
             result = evaluate(policy, config, policy.comm_mode, args.episodes)
         rows[name] = asdict(result)

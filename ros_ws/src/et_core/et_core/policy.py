@@ -149,6 +149,8 @@ def load_policy(directory: str | Path, task_config: TaskConfig | None = None) ->
         metadata = json.loads(meta_path.read_text())
     except json.JSONDecodeError as error:
         raise PolicyError(f"{meta_path}: not valid JSON ({error})") from None
+    if not isinstance(metadata, dict):
+        raise PolicyError(f"{meta_path}: must hold a JSON object, got {type(metadata).__name__}")
     version = metadata.get("format_version")
     if version != POLICY_FORMAT_VERSION:
         raise PolicyError(
@@ -169,6 +171,12 @@ def load_policy(directory: str | Path, task_config: TaskConfig | None = None) ->
                     f"'{task_config.task}' (N = {task_config.num_agents}) needs {value!r}"
                 )
     network = metadata["network"]
+    if not (
+        isinstance(network, dict)
+        and isinstance(network.get("hidden"), int)
+        and isinstance(network.get("layers"), int)
+    ):
+        raise PolicyError(f"{meta_path}: 'network' needs integer 'hidden' and 'layers'")
     actor = Actor(
         metadata["num_agents"],
         metadata["obs_dim"],

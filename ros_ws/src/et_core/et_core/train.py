@@ -222,8 +222,9 @@ class Trainer:
         checkpointed (up to 2.8 GB): a resumed run refills it before updating again."""
         state = torch.load(path, map_location="cpu", weights_only=False)
         saved = state["train_config"]
-        for key in ("task", "comm_mode", "seed", "num_envs"):
-            if saved[key] != getattr(self.config, key):
+        current = dataclasses.asdict(self.config)
+        for key in ("task", "comm_mode", "seed", "num_envs", "task_overrides", "maddpg"):
+            if saved[key] != current[key]:
                 raise ValueError(
                     f"checkpoint {path}: {key} is {saved[key]!r}, run has "
                     f"{getattr(self.config, key)!r}"
@@ -264,6 +265,14 @@ class Trainer:
         cfg = self.config
         log_path = self.out_dir / "log.csv"
         new_log = not log_path.exists() or self.episodes == 0
+        if not new_log:
+            # Resuming: drop rows logged after the checkpoint (they will be run again).
+            with log_path.open() as stream:
+                rows = [r for r in csv.DictReader(stream) if int(r["episodes"]) <= self.episodes]
+            with log_path.open("w", newline="") as stream:
+                writer = csv.DictWriter(stream, fieldnames=LOG_COLUMNS)
+                writer.writeheader()
+                writer.writerows(rows)
         log_file = log_path.open("w" if new_log else "a", newline="")
         writer = csv.DictWriter(log_file, fieldnames=LOG_COLUMNS)
         if new_log:
@@ -324,7 +333,9 @@ class Trainer:
             bar.close()
             log_file.close()
         self.save_checkpoint()
-        return self.export_policy(self.last_eval)
+        # The recorded evaluation is of exactly the exported weights.
+        final = self.evaluate(cfg.eval_episodes) if cfg.eval_episodes else None
+        return self.export_policy(final)
 
 
 def build_config(args: argparse.Namespace) -> TrainConfig:
