@@ -174,6 +174,15 @@ class Graph:
             reliable,
         )
         self.node.create_subscription(CommCost, "/et/comm_cost", self._on_cost, reliable)
+        from et_interfaces.msg import StepTick
+
+        self.last_tick = (-1, -1)
+        self.node.create_subscription(
+            StepTick,
+            "/et/tick",
+            lambda m: setattr(self, "last_tick", (m.episode, m.step)),
+            reliable,
+        )
         from et_interfaces.msg import CommEvent
 
         self.node.create_subscription(CommEvent, "/et/comm_events", self._on_event, reliable)
@@ -210,12 +219,21 @@ class Graph:
                 raise RuntimeError(
                     f"nodes exited during start-up: {failed}; logs in {self.options.log_dir}"
                 )
+            rec = 1 if self.options.record else 0
+            count = self.node.count_subscribers
+            # Subscriber counts include the orchestrator's own subscriptions.
             ready = (
                 self.sim_reset.service_is_ready()
                 and self.server_reset.service_is_ready()
                 and self.node.count_publishers("/et/agent_steps") >= n
-                and self.node.count_subscribers("/et/broadcast") >= listeners
-                and self.node.count_subscribers("/et/tick") >= 1 + (1 if self.options.record else 0)
+                and count("/et/broadcast") >= listeners
+                and count("/et/tick") >= 2 + rec
+                and count("/et/agent_steps") >= 1 + rec
+                and count("/et/comm_events") >= 1 + rec
+                and count("/et/comm_cost") >= 1 + rec
+                and count("/et/episode_result") >= 1 + rec
+                and all(count(f"/robot_{i}/cmd_vel") >= 1 + rec for i in range(n))
+                and count("/vrpn_mocap/payload/pose") >= 1 + rec
             )
             if ready:
                 self.spin_for(1.0)  # let the nodes' own matching settle too
@@ -232,7 +250,14 @@ class Graph:
             self.rclpy.spin_once(self.node, timeout_sec=0.05)
         return future.result()
 
-    def run_episode(self, episode: int, seed: int, timeout_s: float = 600.0) -> EpisodeReport:
+    def run_episode(
+        self,
+        episode: int,
+        seed: int,
+        timeout_s: float = 600.0,
+        kill_at: tuple[str, int] | None = None,
+    ) -> EpisodeReport:
+        """Run one episode; ``kill_at = (node name, step)`` SIGKILLs a node mid-episode."""
         from et_interfaces.srv import ResetEpisode
 
         start = time.monotonic()
@@ -243,6 +268,10 @@ class Graph:
                 raise TimeoutError(f"episode {episode} did not finish within {timeout_s} s")
             if "sim" in self.failed_processes() or "server" in self.failed_processes():
                 raise RuntimeError(f"a core node died: {self.failed_processes()}")
+            if kill_at and self.last_tick == (episode, kill_at[1]):
+                print(f"run_graph: killing {kill_at[0]} at step {kill_at[1]}", file=sys.stderr)
+                self.kill(kill_at[0])
+                kill_at = None
             self.rclpy.spin_once(self.node, timeout_sec=0.05)
         self.spin_for(0.3)  # the last cost and event messages
         result = self.results[episode]
@@ -297,6 +326,7 @@ def read_recording(path: str | Path) -> dict:
     counts: dict[str, int] = {}
     payload: list[tuple[float, float, float]] = []
     episodes: list[tuple[float, int]] = []
+    ticks: set[tuple[int, int]] = set()  # (episode, step); a tick may be re-sent
     for item in read_ros2_messages(str(path)):
         topic = item.channel.topic
         counts[topic] = counts.get(topic, 0) + 1
@@ -304,10 +334,17 @@ def read_recording(path: str | Path) -> dict:
             stamp = item.ros_msg.header.stamp
             position = item.ros_msg.pose.position
             payload.append((stamp.sec + stamp.nanosec * 1e-9, position.x, position.y))
-        elif topic == "/et/tick" and item.ros_msg.step == 0:
-            stamp = item.ros_msg.header.stamp
-            episodes.append((stamp.sec + stamp.nanosec * 1e-9, item.ros_msg.episode))
-    return {"counts": counts, "payload": payload, "episode_starts": episodes}
+        elif topic == "/et/tick":
+            ticks.add((item.ros_msg.episode, item.ros_msg.step))
+            if item.ros_msg.step == 0:
+                stamp = item.ros_msg.header.stamp
+                episodes.append((stamp.sec + stamp.nanosec * 1e-9, item.ros_msg.episode))
+    return {
+        "counts": counts,
+        "payload": payload,
+        "episode_starts": sorted(set(episodes)),
+        "tick_steps": sorted(ticks),
+    }
 
 
 def plot_run(

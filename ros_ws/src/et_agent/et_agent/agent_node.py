@@ -29,7 +29,8 @@ from rclpy.signals import SignalHandlerOptions
 
 from et_agent.agent_logic import AgentLogic
 
-RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+# Deep history: reliable KEEP_LAST drops what a slow reader (the recorder) has not acked.
+RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class AgentNode(Node):
@@ -60,6 +61,8 @@ class AgentNode(Node):
         self.last_broadcast_s: float | None = None
         self.last_own = -np.ones(self.num_dims)
         self.pending = None  # (broadcast msg, future, received-at seconds, agent mask, field mask)
+        self.pending_key: tuple[int, int] | None = None
+        self.last_decided: tuple[int, int] | None = None
         self.create_timer(0.005, self.check_pending, clock=self.steady)
         self.create_timer(0.1, self.watchdog, clock=self.steady)
         self.stopped = True
@@ -72,6 +75,9 @@ class AgentNode(Node):
         return self.steady.now().nanoseconds * 1e-9
 
     def on_broadcast(self, msg: PayloadBroadcast) -> None:
+        key = (msg.episode, msg.step)
+        if key == self.last_decided or (self.pending is not None and key == self.pending_key):
+            return  # the server re-sent a step we already have
         if self.pending is not None:
             self.finish(answer=None)  # a new step arrived first: act on what we have
         self.last_broadcast_s = self.now_s()
@@ -84,6 +90,7 @@ class AgentNode(Node):
         )
         future = self.client.call_async(request) if self.client.service_is_ready() else None
         self.pending = (msg, future, self.now_s(), agent_mask, field_mask)
+        self.pending_key = key
         if future is not None:
             future.add_done_callback(lambda f, m=msg: self.on_answer(m, f))
         else:
@@ -105,6 +112,7 @@ class AgentNode(Node):
     def finish(self, answer) -> None:
         msg, _, received_at, agent_mask, field_mask = self.pending
         self.pending = None
+        self.last_decided = (msg.episode, msg.step)
         n, d, num_fields = self.config.num_agents, self.num_dims, self.num_fields
         others = -np.ones((n, d))
         received = np.zeros((n, num_fields), dtype=bool)

@@ -75,9 +75,10 @@ class RecorderNode(Node):
             reliable = all(
                 info.qos_profile.reliability == ReliabilityPolicy.RELIABLE for info in publishers
             )
+            # Reliable topics: keep all (never drop what the publisher guarantees).
             qos = QoSProfile(
-                history=HistoryPolicy.KEEP_LAST,
-                depth=200,
+                history=HistoryPolicy.KEEP_ALL if reliable else HistoryPolicy.KEEP_LAST,
+                depth=1000,
                 reliability=ReliabilityPolicy.RELIABLE
                 if reliable
                 else ReliabilityPolicy.BEST_EFFORT,

@@ -23,7 +23,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 from et_server.server_logic import ObservationServer
 
-RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+# Deep history: reliable KEEP_LAST drops what a slow reader (the recorder) has not acked.
+RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def stamp_seconds(stamp) -> float:
@@ -75,12 +76,19 @@ class ServerNode(Node):
         self.pending: StepTick | None = None
         self.pending_since = 0.0
         self.create_timer(0.01, self.try_freeze, clock=self.steady)
+        # Re-send the current broadcast to agents that have not asked for this step yet: a
+        # late-matched subscription or a lost message must not cost an agent its step.
+        self.resend_after_s = float(p("resend_after_s", 0.2).value)
+        self.current: PayloadBroadcast | None = None
+        self.current_sent_s = 0.0
+        self.create_timer(0.05, self.resend, clock=self.steady)
         self.get_logger().info(f"ready: task {self.config.task}, robots {self.robot_names}")
 
     def on_reset(self, request: ResetEpisode.Request, response: ResetEpisode.Response):
         self.logic.reset(int(request.episode))
         self.applied_stamp = [None] * self.config.num_agents
         self.pending = None
+        self.current = None
         response.success, response.message = True, f"server reset for episode {request.episode}"
         return response
 
@@ -109,6 +117,11 @@ class ServerNode(Node):
 
     def on_tick(self, msg: StepTick) -> None:
         if msg.done or msg.episode != self.logic.episode:
+            return
+        snap = self.logic.snapshot
+        if snap is not None and snap.step == msg.step:
+            return  # a re-sent tick of a step already frozen
+        if self.pending is not None and self.pending.step == msg.step:
             return
         self.pending = msg
         self.pending_since = self.steady.now().nanoseconds * 1e-9
@@ -144,6 +157,17 @@ class ServerNode(Node):
         msg.header.stamp = tick.header.stamp
         msg.header.frame_id = "world"
         self.broadcast_pub.publish(msg)
+        self.current, self.current_sent_s = msg, self.steady.now().nanoseconds * 1e-9
+
+    def resend(self) -> None:
+        msg = self.current
+        if msg is None or msg.episode != self.logic.episode:
+            return
+        asked = {agent for agent, step in self.logic.answered if step == msg.step}
+        now = self.steady.now().nanoseconds * 1e-9
+        if len(asked) < self.config.num_agents and now - self.current_sent_s > self.resend_after_s:
+            self.broadcast_pub.publish(msg)
+            self.current_sent_s = now
 
     def on_request(self, request: RequestFields.Request, response: RequestFields.Response):
         answer = self.logic.handle_request(

@@ -27,12 +27,13 @@ from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from et_sim.sim_logic import PoseCorruptor, PushingSimulation, mocap_stamps
 
-RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+# Deep history: reliable KEEP_LAST drops what a slow reader (the recorder) has not acked.
+RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def to_time(seconds: float) -> Time:
@@ -74,7 +75,19 @@ class SimNode(Node):
         failure_enabled = {"config": None, "on": True, "off": False}[failure]
         self.sim = PushingSimulation(self.config, contact_model, failure_enabled)
 
-        pose_qos = qos_profile_sensor_data if best_effort else RELIABLE
+        # Sensor-data QoS as a mocap driver offers it, but a deeper history: in lockstep a
+        # control period's 30 samples per body leave in one burst.
+        # Reliable poses keep all samples (a slow reader then slows the lockstep down instead
+        # of losing data).
+        pose_qos = (
+            QoSProfile(
+                depth=100,
+                reliability=qos_profile_sensor_data.reliability,
+                durability=qos_profile_sensor_data.durability,
+            )
+            if best_effort
+            else QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+        )
         bodies = [self.payload_name, *self.robot_names]
         self.pose_pubs = {
             name: self.create_publisher(PoseStamped, f"{prefix}/{name}/pose", pose_qos)
@@ -99,6 +112,8 @@ class SimNode(Node):
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.acks: dict[int, np.ndarray] = {}
         self.waiting_since: float | None = None
+        self.last_sent_s = 0.0
+        self.resend_after_s = float(p("resend_after_s", 0.25).value)
         self.sim_time = 0.0
         if self.mode == "lockstep":
             self.create_timer(0.05, self.watchdog, clock=self.steady)
@@ -134,10 +149,12 @@ class SimNode(Node):
         if self.publish_clock:
             self.clock_pub.publish(ClockMsg(clock=to_time(stamp)))
 
-    def publish_step(self) -> None:
+    def publish_step(self, resend: bool = False) -> None:
         """After control step k's poses: applied inputs, tick (or the episode result)."""
         sim = self.sim
         stamp = sim.step_time(sim.step)
+        if resend:
+            self.publish_poses(stamp, sim.world.poses())
         applied = sim.world.applied_input
         for index, pub in enumerate(self.applied_pubs):
             msg = TwistStamped()
@@ -152,6 +169,9 @@ class SimNode(Node):
         tick.header.stamp = to_time(stamp)
         tick.header.frame_id = self.frame_id
         self.tick_pub.publish(tick)
+        self.last_sent_s = self.steady_s()
+        if resend:
+            return
         if sim.done:
             out = sim.outcome()
             result = EpisodeResult(
@@ -235,6 +255,10 @@ class SimNode(Node):
         sim = self.sim
         if not sim.active or sim.done or self.waiting_since is None:
             return
+        if self.steady_s() - self.last_sent_s > self.resend_after_s:
+            # Re-send this step's poses and tick: a subscriber matched late or a lost message
+            # must not stall the episode (the server ignores a step it already froze).
+            self.publish_step(resend=True)
         if self.steady_s() - self.waiting_since < self.lockstep_timeout_s:
             return
         missing = set(range(self.config.num_agents)) - sim.lost - set(self.acks)

@@ -1,0 +1,132 @@
+"""The real graph: separate node processes talking DDS on loopback, lockstep, MCAP read back."""
+
+from __future__ import annotations
+
+import subprocess
+
+import numpy as np
+import pytest
+import torch
+from et_core.config import load_task_config
+from et_core.envs import make_env
+from et_core.evaluate import EVAL_SEED_BASE
+from et_core.policy import load_policy
+from et_core.rollout import run_episodes
+from run_graph import Graph, GraphOptions, executable, read_recording
+
+SEED = EVAL_SEED_BASE + 5
+
+
+def _offline(policy_dir, seed):
+    config = load_task_config("pushing")
+    env = make_env(config, 1, comm_mode="event", dtype=torch.float64)
+    return run_episodes(env, load_policy(policy_dir, config), [seed])
+
+
+@pytest.fixture
+def graph(request, tmp_path, tiny_pushing_policy):
+    options = GraphOptions(
+        policy=str(tiny_pushing_policy),
+        record=str(tmp_path / "run.mcap"),
+        log_dir=str(tmp_path / "logs"),
+    )
+    if getattr(request, "param", None) == "reliable_poses":
+        # A mocap stream with reliable QoS (some drivers offer it): nothing may be dropped.
+        options.extra_sim_params = ["-p", "pose_reliability:=reliable"]
+    g = Graph(options)
+    g.start()
+    yield g
+    g.stop()
+
+
+@pytest.mark.parametrize("graph", ["reliable_poses"], indirect=True)
+def test_one_episode_end_to_end_matches_offline_and_is_recorded(graph, tiny_pushing_policy):
+    graph.wait_ready()
+    report = graph.run_episode(0, SEED)
+    codes = graph.stop()
+    assert all(code == 0 for code in codes.values()), codes
+    offline = _offline(tiny_pushing_policy, SEED)
+    # Lockstep with exact mocap: the same episode as the batched simulator.
+    assert report.performance == pytest.approx(offline.performance.item(), abs=1e-3)
+    assert report.comm_cost == int(offline.comm_cost.item())
+    assert report.success == bool(offline.success.item())
+    assert report.comm_cost == report.fields_returned  # charged == actually returned
+    assert report.lost_agents == []
+
+    recording = read_recording(graph.options.record)
+    counts = recording["counts"]
+    steps = 150
+    assert recording["tick_steps"] == [(0, k) for k in range(steps + 1)]
+    assert counts["/et/broadcast"] >= steps  # re-sent when an agent has not asked yet
+    assert counts["/et/agent_steps"] == 3 * steps
+    assert counts["/et/comm_events"] == 3 * steps
+    assert counts["/et/episode_result"] == 1
+    for robot in range(3):
+        assert counts[f"/robot_{robot}/cmd_vel"] >= steps
+    poses_expected = steps * 30 + 1  # 120 Hz over 37.5 s, t = 0 included
+    for body in ("payload", "robot_0", "robot_1", "robot_2"):
+        # Reliable poses here: every sample is recorded (a re-sent step adds duplicates).
+        assert counts[f"/vrpn_mocap/{body}/pose"] >= poses_expected
+    stamps = {round(t, 6) for t, _, _ in recording["payload"]}
+    assert len(stamps) == poses_expected
+    first_t, first_x, first_y = recording["payload"][0]
+    assert (first_x, first_y) == pytest.approx((0.0, 0.0), abs=1e-9)
+    last_t, last_x, last_y = recording["payload"][-1]
+    assert last_t - first_t == pytest.approx(37.5, abs=1e-6)
+    final = np.hypot(2.5 - last_x, 0.0 - last_y)
+    assert final == pytest.approx(report.final_distance_m, abs=1e-6)
+
+
+def test_recording_reads_with_an_independent_reader(graph):
+    rosbags = pytest.importorskip("rosbags.highlevel")
+    graph.wait_ready()
+    graph.run_episode(0, SEED)
+    graph.stop()
+    from pathlib import Path
+
+    with rosbags.AnyReader([Path(graph.options.record)]) as reader:
+        connections = {c.topic: c for c in reader.connections}
+        assert "/vrpn_mocap/payload/pose" in connections
+        ticks = [c for c in reader.connections if c.topic == "/et/tick"]
+        decoded = [
+            reader.deserialize(raw, conn.msgtype)
+            for conn, _, raw in reader.messages(connections=ticks)
+        ]
+    assert sorted({m.step for m in decoded}) == list(range(151))
+
+
+def test_killed_agent_stops_its_robot_and_the_rest_go_on(graph):
+    graph.options.lockstep_timeout_s = 2.0
+    graph.wait_ready()
+    report = graph.run_episode(0, SEED, kill_at=("agent_2", 40))
+    codes = graph.stop()
+    assert report.lost_agents == [2]
+    assert codes["agent_2"] != 0  # killed
+    assert all(code == 0 for name, code in codes.items() if name != "agent_2"), codes
+    recording = read_recording(graph.options.record)
+    # Best-effort mocap QoS here (the vrpn_mocap default): most samples arrive.
+    assert recording["counts"]["/vrpn_mocap/payload/pose"] > 0.5 * 4501
+    # The episode ran to its end, and the recorder recorded it all.
+    assert recording["tick_steps"] == [(0, k) for k in range(151)]
+    assert recording["counts"]["/et/agent_steps"] < 450
+
+
+def test_policy_for_the_wrong_task_is_refused(tiny_transport_policy, tmp_path):
+    result = subprocess.run(
+        [
+            executable("et_agent", "agent_node"),
+            "--ros-args",
+            "-p",
+            "task:=pushing",
+            "-p",
+            f"policy:={tiny_transport_policy}",
+            "-p",
+            "agent_index:=0",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert result.returncode == 2
+    assert "task is 'transport' but the task 'pushing'" in result.stderr
