@@ -1,0 +1,89 @@
+"""Parity of the ROS graph (lockstep) with the batched simulator's offline evaluation.
+
+    python scripts/graph_parity.py --policy policies/pushing-event --episodes 50
+
+Runs the same seeded episodes through the graph and through ``et_core.evaluate``'s batched
+simulator and prints success rates, mean E and C, the largest per-episode |dE|, and whether the
+cost the server charged equals the fields it returned in every episode.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+
+import torch
+from run_graph import ROOT, Graph, GraphOptions
+
+from et_core.config import load_task_config
+from et_core.envs import make_env
+from et_core.evaluate import EVAL_SEED_BASE
+from et_core.policy import load_policy
+from et_core.rollout import run_episodes
+
+
+@dataclass
+class Parity:
+    episodes: int
+    graph_success: float
+    offline_success: float
+    graph_mean_e: float
+    offline_mean_e: float
+    max_abs_e_diff: float
+    graph_mean_c: float
+    offline_mean_c: float
+    cost_equals_fields_returned: bool
+    same_cost_every_episode: bool
+
+
+def measure(policy_dir: str, episodes: int, mocap_rate: float = 40.0,
+            seed_base: int = EVAL_SEED_BASE, log_dir: str | None = None) -> Parity:
+    seeds = [seed_base + k for k in range(episodes)]
+    config = load_task_config("pushing")
+    policy = load_policy(policy_dir, config)
+    offline = run_episodes(make_env(config, episodes, comm_mode=policy.comm_mode), policy, seeds)
+    graph = Graph(GraphOptions(policy=policy_dir, mocap_rate_hz=mocap_rate,
+                               log_dir=log_dir or str(ROOT / "runs" / "parity" / "logs")))
+    reports = []
+    try:
+        graph.start()
+        graph.wait_ready()
+        for k, seed in enumerate(seeds):
+            reports.append(graph.run_episode(k, seed))
+    finally:
+        graph.stop()
+    e_graph = torch.tensor([r.performance for r in reports])
+    c_graph = torch.tensor([r.comm_cost for r in reports])
+    return Parity(
+        episodes=episodes,
+        graph_success=sum(r.success for r in reports) / episodes,
+        offline_success=offline.success.float().mean().item(),
+        graph_mean_e=e_graph.mean().item(),
+        offline_mean_e=offline.performance.double().mean().item(),
+        max_abs_e_diff=(e_graph - offline.performance.double()).abs().max().item(),
+        graph_mean_c=c_graph.double().mean().item(),
+        offline_mean_c=offline.comm_cost.double().mean().item(),
+        cost_equals_fields_returned=all(r.comm_cost == r.fields_returned for r in reports),
+        same_cost_every_episode=bool((c_graph == offline.comm_cost).all()),
+    )
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--policy", default=str(ROOT / "policies" / "pushing-event"))
+    parser.add_argument("--episodes", type=int, default=50)
+    parser.add_argument("--mocap-rate", type=float, default=40.0)
+    args = parser.parse_args()
+    p = measure(args.policy, args.episodes, args.mocap_rate)
+    print(f"| {p.episodes} episodes | graph (lockstep, {args.mocap_rate:.0f} Hz mocap) | offline |")
+    print("|---|---:|---:|")
+    print(f"| success | {p.graph_success:.2f} | {p.offline_success:.2f} |")
+    print(f"| mean E | {p.graph_mean_e:.3f} | {p.offline_mean_e:.3f} |")
+    print(f"| mean C | {p.graph_mean_c:.1f} | {p.offline_mean_c:.1f} |")
+    print(f"\nmax per-episode |dE| {p.max_abs_e_diff:.2e}; server cost == fields returned: "
+          f"{p.cost_equals_fields_returned}; same C every episode: {p.same_cost_every_episode}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

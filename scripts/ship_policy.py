@@ -1,0 +1,58 @@
+"""Ship a trained policy: copy it under policies/<name>/ with its log and measured results.
+
+    python scripts/ship_policy.py runs/pushing-event-s0 pushing-event [--episodes 1000]
+
+Copies ``policy/actor.pt`` and ``policy/policy.json`` and ``log.csv``, evaluates the policy on
+``--episodes`` seeded episodes (the offline evaluation's seeds) and on the first
+``REGRESSION_EPISODES`` of them, and writes both into ``policy.json`` (``evaluation`` and
+``regression``). The regression block is what CI reproduces.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import shutil
+from pathlib import Path
+
+import torch
+
+from et_core.config import config_from_dict
+from et_core.evaluate import evaluate
+from et_core.policy import load_policy
+
+REGRESSION_EPISODES = 200
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run_dir")
+    parser.add_argument("name")
+    parser.add_argument("--episodes", type=int, default=1000)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    run = Path(args.run_dir)
+    target = ROOT / "policies" / args.name
+    target.mkdir(parents=True, exist_ok=True)
+    for name in ("actor.pt", "policy.json"):
+        shutil.copy2(run / "policy" / name, target / name)
+    shutil.copy2(run / "log.csv", target / "log.csv")
+    metadata = json.loads((target / "policy.json").read_text())
+    config = config_from_dict(metadata["task_config"])
+    policy = load_policy(target, config)
+    full = evaluate(policy, config, policy.comm_mode, args.episodes)
+    regression = evaluate(policy, config, policy.comm_mode, REGRESSION_EPISODES)
+    metadata["evaluation"] = dataclasses.asdict(full)
+    metadata["regression"] = dataclasses.asdict(regression)
+    metadata["shipped_from"] = str(run)
+    (target / "policy.json").write_text(json.dumps(metadata, indent=2) + "\n")
+    lo, hi = full.success_ci95
+    print(f"{args.name}: success {full.success_rate:.3f} [{lo:.3f}, {hi:.3f}], "
+          f"E {full.mean_performance:.2f}, C {full.mean_comm_cost:.1f} ({args.episodes} episodes)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

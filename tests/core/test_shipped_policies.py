@@ -1,0 +1,42 @@
+"""Every shipped policy loads, matches its metadata and reproduces its recorded evaluation."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from et_core.config import config_from_dict, load_task_config
+from et_core.envs import make_env
+from et_core.evaluate import evaluate
+from et_core.policy import layout_metadata, load_policy
+
+POLICIES = Path(__file__).resolve().parents[2] / "policies"
+SHIPPED = sorted(p.parent for p in POLICIES.glob("*/policy.json"))
+REQUIRED = ("task", "num_agents", "comm_mode", "obs_dim", "action_dim", "seed", "env_steps",
+            "wall_time_s", "commit", "evaluation", "regression", "format_version")
+
+
+@pytest.mark.parametrize("directory", SHIPPED, ids=[p.name for p in SHIPPED])
+def test_shipped_policy_reproduces_its_recorded_results(directory):
+    metadata = json.loads((directory / "policy.json").read_text())
+    for key in REQUIRED:
+        assert key in metadata, f"{directory.name}: policy.json lacks {key}"
+    task, mode = directory.name.split("-", 1)
+    assert metadata["task"] == task and metadata["comm_mode"] == mode
+    config = config_from_dict(metadata["task_config"])
+    assert config == load_task_config(task), "shipped policies are trained on the real task"
+    policy = load_policy(directory, config)
+    assert layout_metadata(make_env(config, 1, comm_mode=mode), mode).items() <= metadata.items()
+    recorded = metadata["regression"]
+    result = evaluate(policy, config, mode, recorded["episodes"], batch_size=recorded["episodes"])
+    # Same seeds, same code: the same numbers (float32 sums in another batch order aside).
+    assert result.success_rate == pytest.approx(recorded["success_rate"], abs=0.01)
+    assert result.mean_comm_cost == pytest.approx(recorded["mean_comm_cost"], rel=0.01, abs=0.5)
+    assert result.mean_performance == pytest.approx(recorded["mean_performance"], rel=0.01)
+
+
+def test_the_main_policies_are_shipped():
+    names = {p.name for p in SHIPPED}
+    assert {"transport-event", "transport-high"} <= names
