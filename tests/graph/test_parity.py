@@ -1,0 +1,21 @@
+"""Parity: 50 lockstep episodes through the graph agree with the offline evaluation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from graph_parity import measure
+
+POLICY = Path(__file__).resolve().parents[2] / "policies" / "pushing-event"
+
+
+def test_graph_agrees_with_the_batched_simulator(tmp_path):
+    if not (POLICY / "policy.json").exists():
+        pytest.fail(f"{POLICY} is not shipped")
+    parity = measure(str(POLICY), episodes=50, mocap_rate=40.0, log_dir=str(tmp_path / "logs"))
+    assert abs(parity.graph_success - parity.offline_success) <= 0.05
+    assert parity.cost_equals_fields_returned  # the server charges what it returned
+    assert parity.same_cost_every_episode
+    # Exact mocap in lockstep: only float32 (offline) vs float64 (graph) rounding remains.
+    assert parity.max_abs_e_diff < 0.05
