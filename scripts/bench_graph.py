@@ -21,9 +21,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-from run_graph import ROOT, Graph, GraphOptions
-
 from et_core.evaluate import EVAL_SEED_BASE
+from run_graph import ROOT, Graph, GraphOptions
 
 
 def cpu_seconds(pid: int) -> float:
@@ -36,12 +35,16 @@ def percentile(values: list[float], q: float) -> float:
 
 
 def lockstep_run(policy: str, episodes: int, mocap_rate: float) -> dict:
+    from et_interfaces.msg import AgentStep, PayloadBroadcast
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    from et_interfaces.msg import AgentStep, PayloadBroadcast
-
-    graph = Graph(GraphOptions(policy=policy, mocap_rate_hz=mocap_rate,
-                               log_dir=str(ROOT / "runs" / "bench_graph" / "logs")))
+    graph = Graph(
+        GraphOptions(
+            policy=policy,
+            mocap_rate_hz=mocap_rate,
+            log_dir=str(ROOT / "runs" / "bench_graph" / "logs"),
+        )
+    )
     graph.start()
     broadcast_at: dict[tuple[int, int], float] = {}
     answers: dict[tuple[int, int], list[float]] = {}
@@ -69,15 +72,21 @@ def lockstep_run(policy: str, episodes: int, mocap_rate: float) -> dict:
     n = graph.num_agents
     latency = [
         (max(times) - broadcast_at[key]) * 1e3
-        for key, times in answers.items() if key in broadcast_at and len(times) >= n
+        for key, times in answers.items()
+        if key in broadcast_at and len(times) >= n
     ]
     return {"speed": statistics.median(speeds), "latency": latency, "agent": agent_latency}
 
 
 def realtime_cpu(policy: str, seconds: float) -> dict[str, float]:
-    graph = Graph(GraphOptions(policy=policy, mode="realtime", record=str(
-        ROOT / "runs" / "bench_graph" / "realtime.mcap"),
-        log_dir=str(ROOT / "runs" / "bench_graph" / "logs_rt")))
+    graph = Graph(
+        GraphOptions(
+            policy=policy,
+            mode="realtime",
+            record=str(ROOT / "runs" / "bench_graph" / "realtime.mcap"),
+            log_dir=str(ROOT / "runs" / "bench_graph" / "logs_rt"),
+        )
+    )
     graph.start()
     try:
         graph.wait_ready()
@@ -104,14 +113,19 @@ def main() -> int:
     args = parser.parse_args()
     print(f"machine: {os.cpu_count()} cores; policy {args.policy}")
     print()
-    print("| mocap rate | lockstep speed (x real time) | snapshot->all commands p50 / p99 [ms] "
-          "| agent broadcast->command p50 / p99 [ms] |")
+    print(
+        "| mocap rate | lockstep speed (x real time) | snapshot->all commands p50 / p99 [ms] "
+        "| agent broadcast->command p50 / p99 [ms] |"
+    )
     print("|---:|---:|---:|---:|")
     for rate in (120.0, 40.0):
         r = lockstep_run(args.policy, args.episodes, rate)
-        print(f"| {rate:.0f} Hz | {r['speed']:.1f} | {percentile(r['latency'], 50):.2f} / "
-              f"{percentile(r['latency'], 99):.2f} | {percentile(r['agent'], 50):.2f} / "
-              f"{percentile(r['agent'], 99):.2f} |", flush=True)
+        print(
+            f"| {rate:.0f} Hz | {r['speed']:.1f} | {percentile(r['latency'], 50):.2f} / "
+            f"{percentile(r['latency'], 99):.2f} | {percentile(r['agent'], 50):.2f} / "
+            f"{percentile(r['agent'], 99):.2f} |",
+            flush=True,
+        )
     cpu = realtime_cpu(args.policy, args.realtime_s)
     print()
     print(f"CPU per node at real time (120 Hz mocap, {args.realtime_s:.0f} s window, recorder on):")

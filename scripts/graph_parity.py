@@ -13,13 +13,12 @@ import argparse
 from dataclasses import dataclass
 
 import torch
-from run_graph import ROOT, Graph, GraphOptions
-
 from et_core.config import load_task_config
 from et_core.envs import make_env
 from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.rollout import run_episodes
+from run_graph import ROOT, Graph, GraphOptions
 
 
 @dataclass
@@ -36,14 +35,24 @@ class Parity:
     same_cost_every_episode: bool
 
 
-def measure(policy_dir: str, episodes: int, mocap_rate: float = 40.0,
-            seed_base: int = EVAL_SEED_BASE, log_dir: str | None = None) -> Parity:
+def measure(
+    policy_dir: str,
+    episodes: int,
+    mocap_rate: float = 40.0,
+    seed_base: int = EVAL_SEED_BASE,
+    log_dir: str | None = None,
+) -> Parity:
     seeds = [seed_base + k for k in range(episodes)]
     config = load_task_config("pushing")
     policy = load_policy(policy_dir, config)
     offline = run_episodes(make_env(config, episodes, comm_mode=policy.comm_mode), policy, seeds)
-    graph = Graph(GraphOptions(policy=policy_dir, mocap_rate_hz=mocap_rate,
-                               log_dir=log_dir or str(ROOT / "runs" / "parity" / "logs")))
+    graph = Graph(
+        GraphOptions(
+            policy=policy_dir,
+            mocap_rate_hz=mocap_rate,
+            log_dir=log_dir or str(ROOT / "runs" / "parity" / "logs"),
+        )
+    )
     reports = []
     try:
         graph.start()
@@ -80,8 +89,10 @@ def main() -> int:
     print(f"| success | {p.graph_success:.2f} | {p.offline_success:.2f} |")
     print(f"| mean E | {p.graph_mean_e:.3f} | {p.offline_mean_e:.3f} |")
     print(f"| mean C | {p.graph_mean_c:.1f} | {p.offline_mean_c:.1f} |")
-    print(f"\nmax per-episode |dE| {p.max_abs_e_diff:.2e}; server cost == fields returned: "
-          f"{p.cost_equals_fields_returned}; same C every episode: {p.same_cost_every_episode}")
+    print(
+        f"\nmax per-episode |dE| {p.max_abs_e_diff:.2e}; server cost == fields returned: "
+        f"{p.cost_equals_fields_returned}; same C every episode: {p.same_cost_every_episode}"
+    )
     return 0
 
 

@@ -17,7 +17,6 @@ import shutil
 from pathlib import Path
 
 import torch
-
 from et_core.config import config_from_dict
 from et_core.evaluate import evaluate
 from et_core.policy import load_policy
@@ -49,8 +48,10 @@ def main() -> int:
     metadata["shipped_from"] = str(run)
     (target / "policy.json").write_text(json.dumps(metadata, indent=2) + "\n")
     lo, hi = full.success_ci95
-    print(f"{args.name}: success {full.success_rate:.3f} [{lo:.3f}, {hi:.3f}], "
-          f"E {full.mean_performance:.2f}, C {full.mean_comm_cost:.1f} ({args.episodes} episodes)")
+    print(
+        f"{args.name}: success {full.success_rate:.3f} [{lo:.3f}, {hi:.3f}], "
+        f"E {full.mean_performance:.2f}, C {full.mean_comm_cost:.1f} ({args.episodes} episodes)"
+    )
     return 0
 
 
