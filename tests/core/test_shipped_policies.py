@@ -14,8 +14,20 @@ from et_core.policy import layout_metadata, load_policy
 
 POLICIES = Path(__file__).resolve().parents[2] / "policies"
 SHIPPED = sorted(p.parent for p in POLICIES.glob("*/policy.json"))
-REQUIRED = ("task", "num_agents", "comm_mode", "obs_dim", "action_dim", "seed", "env_steps",
-            "wall_time_s", "commit", "evaluation", "regression", "format_version")
+REQUIRED = (
+    "task",
+    "num_agents",
+    "comm_mode",
+    "obs_dim",
+    "action_dim",
+    "seed",
+    "env_steps",
+    "wall_time_s",
+    "commit",
+    "evaluation",
+    "regression",
+    "format_version",
+)
 
 
 @pytest.mark.parametrize("directory", SHIPPED, ids=[p.name for p in SHIPPED])

@@ -13,17 +13,15 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "scripts"))
 
 
-@pytest.fixture(scope="session")
-def tiny_pushing_policy(tmp_path_factory) -> Path:
-    """A real (barely trained) event-triggered pushing policy, made by the real training CLI."""
-    out = tmp_path_factory.mktemp("tiny_pushing")
+def _train_tiny(out: Path, task: str, *extra: str) -> Path:
+    """A real (barely trained) event-triggered policy, made by the real training CLI."""
     subprocess.run(
         [
             sys.executable,
             "-m",
             "et_core.train",
             "--task",
-            "pushing",
+            task,
             "--comm-mode",
             "event",
             "--out",
@@ -32,10 +30,6 @@ def tiny_pushing_policy(tmp_path_factory) -> Path:
             "8",
             "--episodes",
             "16",
-            "--learning-starts",
-            "200",
-            "--batch-size",
-            "64",
             "--buffer-size",
             "10000",
             "--eval-every",
@@ -45,53 +39,39 @@ def tiny_pushing_policy(tmp_path_factory) -> Path:
             "--threads",
             "1",
             "--no-progress",
-            "--seed",
-            "3",
+            *extra,
         ],
         check=True,
         capture_output=True,
         timeout=300,
     )
     return out / "policy"
+
+
+@pytest.fixture(scope="session")
+def tiny_pushing_policy(tmp_path_factory) -> Path:
+    return _train_tiny(
+        tmp_path_factory.mktemp("tiny_pushing"),
+        "pushing",
+        "--learning-starts",
+        "200",
+        "--batch-size",
+        "64",
+        "--seed",
+        "3",
+    )
 
 
 @pytest.fixture(scope="session")
 def tiny_transport_policy(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("tiny_transport")
-    subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "et_core.train",
-            "--task",
-            "transport",
-            "--comm-mode",
-            "event",
-            "--out",
-            str(out),
-            "--num-envs",
-            "8",
-            "--episodes",
-            "16",
-            "--learning-starts",
-            "100",
-            "--batch-size",
-            "32",
-            "--buffer-size",
-            "10000",
-            "--eval-every",
-            "0",
-            "--eval-episodes",
-            "0",
-            "--threads",
-            "1",
-            "--no-progress",
-        ],
-        check=True,
-        capture_output=True,
-        timeout=300,
+    return _train_tiny(
+        tmp_path_factory.mktemp("tiny_transport"),
+        "transport",
+        "--learning-starts",
+        "100",
+        "--batch-size",
+        "32",
     )
-    return out / "policy"
 
 
 @pytest.fixture(autouse=True)
