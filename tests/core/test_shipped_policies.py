@@ -6,7 +6,6 @@ import json
 from pathlib import Path
 
 import pytest
-
 from et_core.config import config_from_dict, load_task_config
 from et_core.envs import make_env
 from et_core.evaluate import evaluate
