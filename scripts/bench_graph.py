@@ -8,8 +8,8 @@ Prints markdown tables:
   step k reaching this node to every agent's AgentStep for step k reaching it (p50 / p99), and
   the agents' own broadcast-to-command times (AgentStep.latency_ms);
 - CPU per node: utime + stime from /proc over a real-time window, as % of one core.
-Team sizes other than the task's 3 robots need several teams in one world, which the simulator
-does not support yet: only N = 3 is measured.
+Scaling: 3, 6 and 12 robots as 1, 2 and 4 teams of three (each with its own payload and server)
+in one world, three agent nodes per process.
 """
 
 from __future__ import annotations
@@ -34,7 +34,9 @@ def percentile(values: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(values), q)) if values else float("nan")
 
 
-def lockstep_run(policy: str, episodes: int, mocap_rate: float) -> dict:
+def lockstep_run(
+    policy: str, episodes: int, mocap_rate: float, teams: int = 1, agents_per_process: int = 1
+) -> dict:
     from et_interfaces.msg import AgentStep, PayloadBroadcast
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
@@ -42,7 +44,9 @@ def lockstep_run(policy: str, episodes: int, mocap_rate: float) -> dict:
         GraphOptions(
             policy=policy,
             mocap_rate_hz=mocap_rate,
-            log_dir=str(ROOT / "runs" / "bench_graph" / "logs"),
+            log_dir=str(ROOT / "runs" / "bench_graph" / f"logs_{teams}"),
+            teams=teams,
+            agents_per_process=agents_per_process,
         )
     )
     graph.start()
@@ -59,8 +63,9 @@ def lockstep_run(policy: str, episodes: int, mocap_rate: float) -> dict:
 
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     try:
-        graph.node.create_subscription(PayloadBroadcast, "/et/broadcast", on_broadcast, qos)
-        graph.node.create_subscription(AgentStep, "/et/agent_steps", on_step, qos)
+        ns = graph.team_namespace(0)  # latency is measured on team 0
+        graph.node.create_subscription(PayloadBroadcast, f"{ns}/et/broadcast", on_broadcast, qos)
+        graph.node.create_subscription(AgentStep, f"{ns}/et/agent_steps", on_step, qos)
         graph.wait_ready()
         speeds = []
         period = graph.config.timing.control_period_s * graph.config.timing.episode_steps
@@ -124,6 +129,21 @@ def main() -> int:
             f"| {rate:.0f} Hz | {r['speed']:.1f} | {percentile(r['latency'], 50):.2f} / "
             f"{percentile(r['latency'], 99):.2f} | {percentile(r['agent'], 50):.2f} / "
             f"{percentile(r['agent'], 99):.2f} |",
+            flush=True,
+        )
+    print()
+    print(
+        "Scaling (120 Hz mocap, teams of 3 robots with their own payload and server, "
+        "3 agent nodes per process):"
+    )
+    print()
+    print("| robots | lockstep speed (x real time) | snapshot->all commands p50 / p99 [ms] |")
+    print("|---:|---:|---:|")
+    for teams in (1, 2, 4):
+        r = lockstep_run(args.policy, max(1, args.episodes - 1), 120.0, teams, 3)
+        print(
+            f"| {3 * teams} | {r['speed']:.1f} | {percentile(r['latency'], 50):.2f} / "
+            f"{percentile(r['latency'], 99):.2f} |",
             flush=True,
         )
     cpu = realtime_cpu(args.policy, args.realtime_s)

@@ -62,6 +62,11 @@ class GraphOptions:
     log_dir: str = str(ROOT / "runs" / "graph" / "logs")
     lockstep_timeout_s: float = 2.0
     failure: str = "config"
+    teams: int = 1
+    """Teams of N robots, each with its own payload and server, side by side in one world."""
+    team_spacing_m: float = 3.0
+    agents_per_process: int = 1
+    """Agent nodes per process (one executor); >1 keeps large graphs' process count modest."""
     extra_sim_params: list[str] = field(default_factory=list)
 
 
@@ -84,6 +89,7 @@ class Graph:
         self.logs: dict[str, Path] = {}
         self.expected_exit: set[str] = set()
         self.num_agents = 0
+        self.team_reports: dict[int, list[EpisodeReport]] = {}
 
     # ---- processes ------------------------------------------------------------------------
     def _start(self, name: str, command: list[str]) -> None:
@@ -100,33 +106,55 @@ class Graph:
             start_new_session=True,
         )
 
+    def team_namespace(self, team: int) -> str:
+        return "" if self.options.teams == 1 else f"/team_{team}"
+
+    def team_robots(self, team: int) -> list[str]:
+        n = self.num_agents
+        return [f"robot_{n * team + i}" for i in range(n)]
+
     def start(self) -> None:
         from et_core.config import load_task_config
 
         o = self.options
         config = load_task_config(o.task)
         self.config = config
-        self.num_agents = config.num_agents
+        self.num_agents = n = config.num_agents
+        policy = str(Path(o.policy).resolve())
         common = ["--ros-args", "-p", f"task:={o.task}"]
+        sim_params = {
+            "mode": o.mode,
+            "speed": o.speed,
+            "mocap_rate_hz": o.mocap_rate_hz,
+            "lockstep_timeout_s": o.lockstep_timeout_s,
+            "failure": o.failure,
+            "teams": o.teams,
+            "team_spacing_m": o.team_spacing_m,
+        }
+        sim_args = [a for k, v in sim_params.items() for a in ("-p", f"{k}:={v}")]
         self._start(
-            "sim",
-            [
-                executable("et_sim", "sim_node"),
-                *common,
-                "-p",
-                f"mode:={o.mode}",
-                "-p",
-                f"speed:={o.speed}",
-                "-p",
-                f"mocap_rate_hz:={o.mocap_rate_hz}",
-                "-p",
-                f"lockstep_timeout_s:={o.lockstep_timeout_s}",
-                "-p",
-                f"failure:={o.failure}",
-                *o.extra_sim_params,
-            ],
+            "sim", [executable("et_sim", "sim_node"), *common, *sim_args, *o.extra_sim_params]
         )
-        self._start("server", [executable("et_server", "server_node"), *common])
+        for team in range(o.teams):
+            ns = self.team_namespace(team)
+            team_args = (
+                []
+                if o.teams == 1
+                else [
+                    "-r",
+                    f"__ns:={ns}",
+                    "-p",
+                    f"payload_name:=payload_{team}",
+                    "-p",
+                    f"robot_names:=[{','.join(self.team_robots(team))}]",
+                    "-p",
+                    f"origin_y_m:={team * o.team_spacing_m}",
+                ]
+            )
+            self._start(
+                f"server{ns.replace('/', '_')}",
+                [executable("et_server", "server_node"), *common, *team_args],
+            )
         if o.record:
             self._start(
                 "recorder",
@@ -137,25 +165,50 @@ class Graph:
                     f"output:={Path(o.record).resolve()}",
                 ],
             )
-        for index in range(config.num_agents):
-            self._start(
-                f"agent_{index}",
-                [
-                    executable("et_agent", "agent_node"),
-                    *common,
-                    "-p",
-                    f"agent_index:={index}",
-                    "-p",
-                    f"policy:={Path(o.policy).resolve()}",
-                    "-r",
-                    f"__node:=et_agent_{index}",
-                ],
-            )
+        agents = [(team, i) for team in range(o.teams) for i in range(n)]
+        if o.agents_per_process <= 1:
+            for team, i in agents:
+                robot = self.team_robots(team)[i] if o.teams > 1 else f"robot_{i}"
+                name = f"agent_{i}" if o.teams == 1 else f"agent_{robot}"
+                ns_args = [] if o.teams == 1 else ["-r", f"__ns:={self.team_namespace(team)}"]
+                self._start(
+                    name,
+                    [
+                        executable("et_agent", "agent_node"),
+                        *common,
+                        "-p",
+                        f"agent_index:={i}",
+                        "-p",
+                        f"robot_name:={robot}",
+                        "-p",
+                        f"policy:={policy}",
+                        "-r",
+                        f"__node:=et_agent_{robot}",
+                        *ns_args,
+                    ],
+                )
+        else:
+            for g in range(0, len(agents), o.agents_per_process):
+                specs = []
+                for team, i in agents[g : g + o.agents_per_process]:
+                    robot = self.team_robots(team)[i] if o.teams > 1 else f"robot_{i}"
+                    specs += ["--agent", f"{self.team_namespace(team)}:{i}:{robot}"]
+                self._start(
+                    f"agents_{g // o.agents_per_process}",
+                    [
+                        executable("et_agent", "agent_group"),
+                        "--task",
+                        o.task,
+                        "--policy",
+                        policy,
+                        *specs,
+                    ],
+                )
         self._init_ros()
 
     def _init_ros(self) -> None:
         import rclpy
-        from et_interfaces.msg import CommCost, EpisodeResult
+        from et_interfaces.msg import CommCost, CommEvent, EpisodeResult, StepTick
         from et_interfaces.srv import ResetEpisode
         from rclpy.node import Node
         from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -163,38 +216,50 @@ class Graph:
         rclpy.init()
         self.rclpy = rclpy
         self.node = Node("et_orchestrator")
-        reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
-        self.results: dict[int, object] = {}
-        self.costs: dict[int, int] = {}
-        self.fields: dict[int, int] = {}
-        self.node.create_subscription(
-            EpisodeResult,
-            "/et/episode_result",
-            lambda m: self.results.__setitem__(m.episode, m),
-            reliable,
-        )
-        self.node.create_subscription(CommCost, "/et/comm_cost", self._on_cost, reliable)
-        from et_interfaces.msg import StepTick
-
+        reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        # Keyed by (team, episode).
+        self.results: dict[tuple[int, int], object] = {}
+        self.costs: dict[tuple[int, int], int] = {}
+        self.fields: dict[tuple[int, int], int] = {}
         self.last_tick = (-1, -1)
+        self.server_resets = []
+        for team in range(self.options.teams):
+            ns = self.team_namespace(team)
+            self.node.create_subscription(
+                EpisodeResult,
+                f"{ns}/et/episode_result",
+                lambda m, t=team: self.results.__setitem__((t, m.episode), m),
+                reliable,
+            )
+            self.node.create_subscription(
+                CommCost, f"{ns}/et/comm_cost", lambda m, t=team: self._on_cost(t, m), reliable
+            )
+            self.node.create_subscription(
+                CommEvent,
+                f"{ns}/et/comm_events",
+                lambda m, t=team: self._on_event(t, m),
+                reliable,
+            )
+            self.server_resets.append(
+                self.node.create_client(ResetEpisode, f"{ns}/et/server/reset")
+            )
         self.node.create_subscription(
             StepTick,
-            "/et/tick",
+            f"{self.team_namespace(0)}/et/tick",
             lambda m: setattr(self, "last_tick", (m.episode, m.step)),
             reliable,
         )
-        from et_interfaces.msg import CommEvent
-
-        self.node.create_subscription(CommEvent, "/et/comm_events", self._on_event, reliable)
         self.sim_reset = self.node.create_client(ResetEpisode, "/et/sim/reset")
-        self.server_reset = self.node.create_client(ResetEpisode, "/et/server/reset")
+        self.server_reset = self.server_resets[0]
 
-    def _on_cost(self, msg) -> None:
-        self.costs[msg.episode] = max(self.costs.get(msg.episode, 0), msg.episode_cost)
+    def _on_cost(self, team: int, msg) -> None:
+        key = (team, msg.episode)
+        self.costs[key] = max(self.costs.get(key, 0), msg.episode_cost)
 
-    def _on_event(self, msg) -> None:
+    def _on_event(self, team: int, msg) -> None:
         if msg.accepted:
-            self.fields[msg.episode] = self.fields.get(msg.episode, 0) + msg.fields_returned
+            key = (team, msg.episode)
+            self.fields[key] = self.fields.get(key, 0) + msg.fields_returned
 
     def spin_for(self, seconds: float) -> None:
         end = time.monotonic() + seconds
@@ -208,33 +273,38 @@ class Graph:
             if proc.poll() is not None and name not in self.expected_exit
         }
 
-    def wait_ready(self, timeout_s: float = 60.0) -> None:
-        """Until services answer and every agent, the server and the recorder are connected."""
+    def wait_ready(self, timeout_s: float = 90.0) -> None:
+        """Until services answer and every agent, server and the recorder are connected."""
         n = self.num_agents
         deadline = time.monotonic() + timeout_s
-        listeners = n + (1 if self.options.record else 0)
+        rec = 1 if self.options.record else 0
+        count = self.node.count_subscribers
         while time.monotonic() < deadline:
             failed = self.failed_processes()
             if failed:
                 raise RuntimeError(
                     f"nodes exited during start-up: {failed}; logs in {self.options.log_dir}"
                 )
-            rec = 1 if self.options.record else 0
-            count = self.node.count_subscribers
             # Subscriber counts include the orchestrator's own subscriptions.
-            ready = (
-                self.sim_reset.service_is_ready()
-                and self.server_reset.service_is_ready()
-                and self.node.count_publishers("/et/agent_steps") >= n
-                and count("/et/broadcast") >= listeners
-                and count("/et/tick") >= 2 + rec
-                and count("/et/agent_steps") >= 1 + rec
-                and count("/et/comm_events") >= 1 + rec
-                and count("/et/comm_cost") >= 1 + rec
-                and count("/et/episode_result") >= 1 + rec
-                and all(count(f"/robot_{i}/cmd_vel") >= 1 + rec for i in range(n))
-                and count("/vrpn_mocap/payload/pose") >= 1 + rec
-            )
+            ready = self.sim_reset.service_is_ready()
+            for team in range(self.options.teams):
+                ns = self.team_namespace(team)
+                robots = (
+                    self.team_robots(team)
+                    if self.options.teams > 1
+                    else [f"robot_{i}" for i in range(n)]
+                )
+                ready = ready and (
+                    self.server_resets[team].service_is_ready()
+                    and self.node.count_publishers(f"{ns}/et/agent_steps") >= n
+                    and count(f"{ns}/et/broadcast") >= n + rec
+                    and count(f"{ns}/et/tick") >= 1 + rec + (1 if team == 0 else 0)
+                    and count(f"{ns}/et/agent_steps") >= 1 + rec
+                    and count(f"{ns}/et/comm_events") >= 1 + rec
+                    and count(f"{ns}/et/comm_cost") >= 1 + rec
+                    and count(f"{ns}/et/episode_result") >= 1 + rec
+                    and all(count(f"/{r}/cmd_vel") >= 1 + rec for r in robots)
+                )
             if ready:
                 self.spin_for(1.0)  # let the nodes' own matching settle too
                 return
@@ -257,16 +327,22 @@ class Graph:
         timeout_s: float = 600.0,
         kill_at: tuple[str, int] | None = None,
     ) -> EpisodeReport:
-        """Run one episode; ``kill_at = (node name, step)`` SIGKILLs a node mid-episode."""
+        """Run one episode (every team); ``kill_at = (node, step)`` SIGKILLs a node mid-way.
+
+        Returns team 0's report; every team's is in ``self.team_reports[episode]``.
+        """
         from et_interfaces.srv import ResetEpisode
 
         start = time.monotonic()
-        self._call(self.server_reset, ResetEpisode.Request(seed=seed, episode=episode))
+        for client in self.server_resets:
+            self._call(client, ResetEpisode.Request(seed=seed, episode=episode))
         self._call(self.sim_reset, ResetEpisode.Request(seed=seed, episode=episode))
-        while episode not in self.results:
+        teams = range(self.options.teams)
+        while not all((t, episode) in self.results for t in teams):
             if time.monotonic() - start > timeout_s:
                 raise TimeoutError(f"episode {episode} did not finish within {timeout_s} s")
-            if "sim" in self.failed_processes() or "server" in self.failed_processes():
+            core = [name for name in self.failed_processes() if name.startswith(("sim", "server"))]
+            if core:
                 raise RuntimeError(f"a core node died: {self.failed_processes()}")
             if kill_at and self.last_tick == (episode, kill_at[1]):
                 print(f"run_graph: killing {kill_at[0]} at step {kill_at[1]}", file=sys.stderr)
@@ -274,18 +350,25 @@ class Graph:
                 kill_at = None
             self.rclpy.spin_once(self.node, timeout_sec=0.05)
         self.spin_for(0.3)  # the last cost and event messages
-        result = self.results[episode]
-        return EpisodeReport(
-            episode=episode,
-            seed=seed,
-            success=bool(result.success),
-            final_distance_m=result.final_distance_m,
-            performance=result.performance,
-            comm_cost=self.costs.get(episode, 0),
-            fields_returned=self.fields.get(episode, 0),
-            lost_agents=list(result.lost_agents),
-            wall_s=time.monotonic() - start,
-        )
+        wall = time.monotonic() - start
+        reports = []
+        for t in teams:
+            result = self.results[(t, episode)]
+            reports.append(
+                EpisodeReport(
+                    episode=episode,
+                    seed=seed + t,
+                    success=bool(result.success),
+                    final_distance_m=result.final_distance_m,
+                    performance=result.performance,
+                    comm_cost=self.costs.get((t, episode), 0),
+                    fields_returned=self.fields.get((t, episode), 0),
+                    lost_agents=list(result.lost_agents),
+                    wall_s=wall,
+                )
+            )
+        self.team_reports[episode] = reports
+        return reports[0]
 
     def kill(self, name: str, sig: int = signal.SIGKILL) -> None:
         """Kill one node (for failure tests); it is then not counted as a failure."""
@@ -394,6 +477,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--domain-id", type=int, default=None)
     parser.add_argument("--out", default=str(ROOT / "runs" / "graph"))
     parser.add_argument("--no-record", action="store_true")
+    parser.add_argument("--teams", type=int, default=1, help="teams of N robots in one world")
+    parser.add_argument("--agents-per-process", type=int, default=1)
     args = parser.parse_args(argv)
 
     from et_core.policy import load_policy
@@ -418,6 +503,8 @@ def main(argv: list[str] | None = None) -> int:
         domain_id=args.domain_id,
         record=record,
         log_dir=str(out / "logs"),
+        teams=args.teams,
+        agents_per_process=args.agents_per_process,
     )
     graph = Graph(options)
     reports: list[EpisodeReport] = []

@@ -21,6 +21,7 @@ setup(
     entry_points={
         "console_scripts": [
             "agent_node = et_agent.agent_node:main",
+            "agent_group = et_agent.agent_group:main",
         ],
     },
 )

@@ -36,8 +36,10 @@ RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 class AgentNode(Node):
     """Agent ``agent_index`` commanding robot ``robot_name``."""
 
-    def __init__(self) -> None:
-        super().__init__("et_agent")
+    def __init__(
+        self, name: str = "et_agent", namespace: str | None = None, overrides: list | None = None
+    ) -> None:
+        super().__init__(name, namespace=namespace, parameter_overrides=overrides or [])
         p = self.declare_parameter
         self.index = int(p("agent_index", 0).value)
         self.config = load_task_config(p("task", "pushing").value)
@@ -54,9 +56,9 @@ class AgentNode(Node):
         self.num_dims = layout.num_dims
         self.num_fields = layout.num_fields
         self.cmd_pub = self.create_publisher(Twist, f"/{self.robot_name}/cmd_vel", 10)
-        self.step_pub = self.create_publisher(AgentStep, "/et/agent_steps", RELIABLE)
-        self.client = self.create_client(RequestFields, "/et/request_fields")
-        self.create_subscription(PayloadBroadcast, "/et/broadcast", self.on_broadcast, RELIABLE)
+        self.step_pub = self.create_publisher(AgentStep, "et/agent_steps", RELIABLE)
+        self.client = self.create_client(RequestFields, "et/request_fields")
+        self.create_subscription(PayloadBroadcast, "et/broadcast", self.on_broadcast, RELIABLE)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.last_broadcast_s: float | None = None
         self.last_own = -np.ones(self.num_dims)

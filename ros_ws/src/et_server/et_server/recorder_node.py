@@ -54,7 +54,7 @@ class RecorderNode(Node):
         p = self.declare_parameter
         self.output = p("output", "run.mcap").value
         self.prefixes = list(
-            p("topic_prefixes", ["/vrpn_mocap/", "/et/", "/clock", "/robot_"]).value
+            p("topic_prefixes", ["/vrpn_mocap/", "/et/", "/clock", "/robot_", "/team_"]).value
         )
         self.recorder = McapRecorder(self.output)
         self.wall = Clock(clock_type=ClockType.SYSTEM_TIME)

@@ -45,6 +45,9 @@ class ServerNode(Node):
         payload = p("payload_name", "payload").value
         applied_topic = p("applied_input_topic", "applied_cmd_vel").value
         self.snapshot_timeout_s = float(p("snapshot_timeout_s", 0.5).value)
+        # A team's mocap poses are shifted by its origin in a shared world; its policy works in
+        # the team frame.
+        self.origin_y_m = float(p("origin_y_m", 0.0).value)
         self.logic = ObservationServer(
             self.config,
             [payload, *self.robot_names],
@@ -66,12 +69,12 @@ class ServerNode(Node):
                 lambda msg, i=index: self.on_applied(i, msg),
                 RELIABLE,
             )
-        self.create_subscription(StepTick, "/et/tick", self.on_tick, RELIABLE)
-        self.broadcast_pub = self.create_publisher(PayloadBroadcast, "/et/broadcast", RELIABLE)
-        self.cost_pub = self.create_publisher(CommCost, "/et/comm_cost", RELIABLE)
-        self.event_pub = self.create_publisher(CommEvent, "/et/comm_events", RELIABLE)
-        self.create_service(RequestFields, "/et/request_fields", self.on_request)
-        self.create_service(ResetEpisode, "/et/server/reset", self.on_reset)
+        self.create_subscription(StepTick, "et/tick", self.on_tick, RELIABLE)
+        self.broadcast_pub = self.create_publisher(PayloadBroadcast, "et/broadcast", RELIABLE)
+        self.cost_pub = self.create_publisher(CommCost, "et/comm_cost", RELIABLE)
+        self.event_pub = self.create_publisher(CommEvent, "et/comm_events", RELIABLE)
+        self.create_service(RequestFields, "et/request_fields", self.on_request)
+        self.create_service(ResetEpisode, "et/server/reset", self.on_reset)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.pending: StepTick | None = None
         self.pending_since = 0.0
@@ -98,7 +101,7 @@ class ServerNode(Node):
             body,
             stamp_seconds(msg.header.stamp),
             msg.pose.position.x,
-            msg.pose.position.y,
+            msg.pose.position.y - self.origin_y_m,
             yaw_from_quaternion(q.x, q.y, q.z, q.w),
         )
         if error:

@@ -15,6 +15,7 @@ step (an agent silent for ``lockstep_timeout_s`` of wall time is declared lost: 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 import rclpy
@@ -41,8 +42,32 @@ def to_time(seconds: float) -> Time:
     return Time(sec=int(sec), nanosec=min(round((seconds - sec) * 1e9), 999_999_999))
 
 
+@dataclass
+class Team:
+    """One payload and its robots, simulated in their own frame; mocap poses are published
+    shifted by ``origin_y_m`` so that several teams share one world without touching."""
+
+    index: int
+    namespace: str
+    payload_name: str
+    robot_names: list[str]
+    origin_y_m: float
+    sim: PushingSimulation
+    pose_pubs: dict = field(default_factory=dict)
+    applied_pubs: list = field(default_factory=list)
+    tick_pub: object = None
+    result_pub: object = None
+    commands: np.ndarray | None = None
+    command_stamp: list = field(default_factory=list)
+    acks: dict = field(default_factory=dict)
+
+    def live_agents_answered(self) -> bool:
+        live = set(range(len(self.robot_names))) - self.sim.lost
+        return live <= set(self.acks)
+
+
 class SimNode(Node):
-    """Pushing world + mocap-style pose publisher."""
+    """Pushing world(s) + mocap-style pose publisher."""
 
     def __init__(self) -> None:
         super().__init__("et_sim")
@@ -58,10 +83,12 @@ class SimNode(Node):
         self.lockstep_timeout_s = float(p("lockstep_timeout_s", 2.0).value)
         contact_model = p("contact_model", "spring").value
         failure = p("failure", "config").value  # config | on | off
+        num_teams = int(p("teams", 1).value)
+        spacing = float(p("team_spacing_m", 3.0).value)
         self.config = load_task_config(task)
         n = self.config.num_agents
-        self.robot_names = list(p("robot_names", [f"robot_{i}" for i in range(n)]).value)
-        self.payload_name = p("payload_name", "payload").value
+        robot_names = list(p("robot_names", [f"robot_{i}" for i in range(n)]).value)
+        payload_name = p("payload_name", "payload").value
         self.publish_clock = bool(p("publish_clock", True).value)
         best_effort = p("pose_reliability", "best_effort").value == "best_effort"
         self.corruptor = PoseCorruptor(
@@ -70,15 +97,15 @@ class SimNode(Node):
             float(p("pose_dropout", 0.0).value),
             int(p("noise_seed", 0).value),
         )
-        if len(self.robot_names) != n:
-            raise ValueError(f"robot_names has {len(self.robot_names)} names, the task has {n}")
+        if len(robot_names) != n:
+            raise ValueError(f"robot_names has {len(robot_names)} names, the task has {n}")
+        if num_teams < 1:
+            raise ValueError(f"parameter teams must be >= 1, got {num_teams}")
         failure_enabled = {"config": None, "on": True, "off": False}[failure]
-        self.sim = PushingSimulation(self.config, contact_model, failure_enabled)
 
         # Sensor-data QoS as a mocap driver offers it, but a deeper history: in lockstep a
-        # control period's 30 samples per body leave in one burst.
-        # Reliable poses keep all samples (a slow reader then slows the lockstep down instead
-        # of losing data).
+        # control period's samples leave in one burst. Reliable poses keep all samples (a slow
+        # reader then slows the lockstep down instead of losing data).
         pose_qos = (
             QoSProfile(
                 depth=100,
@@ -88,29 +115,51 @@ class SimNode(Node):
             if best_effort
             else QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
         )
-        bodies = [self.payload_name, *self.robot_names]
-        self.pose_pubs = {
-            name: self.create_publisher(PoseStamped, f"{prefix}/{name}/pose", pose_qos)
-            for name in bodies
-        }
-        self.world_names = dict(zip(["payload"] + [f"robot_{i}" for i in range(n)], bodies))
-        self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
-        self.tick_pub = self.create_publisher(StepTick, "/et/tick", RELIABLE)
-        self.result_pub = self.create_publisher(EpisodeResult, "/et/episode_result", RELIABLE)
-        self.applied_pubs = [
-            self.create_publisher(TwistStamped, f"/{name}/applied_cmd_vel", RELIABLE)
-            for name in self.robot_names
-        ]
-        self.commands = np.zeros((n, 2))
-        self.command_stamp = [None] * n
-        for index, name in enumerate(self.robot_names):
-            self.create_subscription(
-                Twist, f"/{name}/cmd_vel", lambda msg, i=index: self.on_cmd_vel(i, msg), 10
+        self.teams: list[Team] = []
+        for t in range(num_teams):
+            single = num_teams == 1
+            team = Team(
+                index=t,
+                namespace="" if single else f"/team_{t}",
+                payload_name=payload_name if single else f"payload_{t}",
+                robot_names=robot_names if single else [f"robot_{n * t + i}" for i in range(n)],
+                origin_y_m=t * spacing,
+                sim=PushingSimulation(self.config, contact_model, failure_enabled),
             )
-        self.create_subscription(AgentStep, "/et/agent_steps", self.on_agent_step, RELIABLE)
+            bodies = [team.payload_name, *team.robot_names]
+            world_keys = ["payload"] + [f"robot_{i}" for i in range(n)]
+            team.pose_pubs = {
+                key: self.create_publisher(PoseStamped, f"{prefix}/{name}/pose", pose_qos)
+                for key, name in zip(world_keys, bodies)
+            }
+            team.tick_pub = self.create_publisher(StepTick, f"{team.namespace}/et/tick", RELIABLE)
+            team.result_pub = self.create_publisher(
+                EpisodeResult, f"{team.namespace}/et/episode_result", RELIABLE
+            )
+            team.applied_pubs = [
+                self.create_publisher(TwistStamped, f"/{name}/applied_cmd_vel", RELIABLE)
+                for name in team.robot_names
+            ]
+            team.commands = np.zeros((n, 2))
+            team.command_stamp = [None] * n
+            for index, name in enumerate(team.robot_names):
+                self.create_subscription(
+                    Twist,
+                    f"/{name}/cmd_vel",
+                    lambda msg, tm=team, i=index: self.on_cmd_vel(tm, i, msg),
+                    10,
+                )
+            self.create_subscription(
+                AgentStep,
+                f"{team.namespace}/et/agent_steps",
+                lambda msg, tm=team: self.on_agent_step(tm, msg),
+                RELIABLE,
+            )
+            self.teams.append(team)
+        self.sim = self.teams[0].sim  # the clock of every team
+        self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
         self.create_service(ResetEpisode, "/et/sim/reset", self.on_reset)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.acks: dict[int, np.ndarray] = {}
         self.waiting_since: float | None = None
         self.last_sent_s = 0.0
         self.resend_after_s = float(p("resend_after_s", 0.25).value)
@@ -123,16 +172,19 @@ class SimNode(Node):
             )
         self.get_logger().info(
             f"ready: task {self.config.task}, {self.mode}, mocap {self.mocap_rate_hz:.0f} Hz on "
-            f"{prefix}/<body>/pose, robots {self.robot_names}"
+            f"{prefix}/<body>/pose, {num_teams} team(s): "
+            + "; ".join(f"{tm.payload_name} + {tm.robot_names}" for tm in self.teams)
         )
 
     # ---- helpers --------------------------------------------------------------------------
     def steady_s(self) -> float:
         return self.steady.now().nanoseconds * 1e-9
 
-    def publish_poses(self, stamp: float, poses: dict[str, tuple[float, float, float]]) -> None:
+    def publish_poses(
+        self, stamp: float, poses: dict[str, tuple[float, float, float]], team: Team
+    ) -> None:
         for world_name, (x, y, yaw) in poses.items():
-            reported = self.corruptor.apply((x, y, yaw))
+            reported = self.corruptor.apply((x, y + team.origin_y_m, yaw))
             if reported is None:
                 continue
             msg = PoseStamped()
@@ -142,7 +194,7 @@ class SimNode(Node):
             qx, qy, qz, qw = quaternion_from_yaw(reported[2])
             msg.pose.orientation.x, msg.pose.orientation.y = qx, qy
             msg.pose.orientation.z, msg.pose.orientation.w = qz, qw
-            self.pose_pubs[self.world_names[world_name]].publish(msg)
+            team.pose_pubs[world_name].publish(msg)
 
     def publish_time(self, stamp: float) -> None:
         self.sim_time = stamp
@@ -151,27 +203,32 @@ class SimNode(Node):
 
     def publish_step(self, resend: bool = False) -> None:
         """After control step k's poses: applied inputs, tick (or the episode result)."""
-        sim = self.sim
+        for team in self.teams:
+            self._publish_team_step(team, resend)
+        self.last_sent_s = self.steady_s()
+        if not resend:
+            self.waiting_since = self.steady_s()
+
+    def _publish_team_step(self, team: Team, resend: bool) -> None:
+        sim = team.sim
         stamp = sim.step_time(sim.step)
         if resend:
-            self.publish_poses(stamp, sim.world.poses())
+            self.publish_poses(stamp, sim.world.poses(), team)
         applied = sim.world.applied_input
-        for index, pub in enumerate(self.applied_pubs):
+        for index, pub in enumerate(team.applied_pubs):
             msg = TwistStamped()
             msg.header.stamp = to_time(stamp)
-            msg.header.frame_id = self.robot_names[index]
-            msg.twist.linear.x, msg.twist.angular.z = (
-                float(applied[index, 0]),
-                float(applied[index, 1]),
-            )
+            msg.header.frame_id = team.robot_names[index]
+            msg.twist.linear.x = float(applied[index, 0])
+            msg.twist.angular.z = float(applied[index, 1])
             pub.publish(msg)
         tick = StepTick(episode=sim.episode, step=sim.step, done=sim.done)
         tick.header.stamp = to_time(stamp)
         tick.header.frame_id = self.frame_id
-        self.tick_pub.publish(tick)
-        self.last_sent_s = self.steady_s()
+        team.tick_pub.publish(tick)
         if resend:
             return
+        team.acks = {}
         if sim.done:
             out = sim.outcome()
             result = EpisodeResult(
@@ -184,23 +241,25 @@ class SimNode(Node):
                 lost_agents=out.lost_agents,
             )
             result.header.stamp = to_time(stamp)
-            self.result_pub.publish(result)
+            result.header.frame_id = team.namespace or "/"
+            team.result_pub.publish(result)
             self.get_logger().info(
-                f"episode {out.episode} done: success {out.success}, "
+                f"{team.namespace or 'team'} episode {out.episode} done: success {out.success}, "
                 f"distance {out.final_distance_m:.3f} m, E {out.performance:.2f}"
             )
-        self.acks = {}
-        self.waiting_since = self.steady_s()
 
     # ---- callbacks ------------------------------------------------------------------------
     def on_reset(self, request: ResetEpisode.Request, response: ResetEpisode.Response):
         period = self.sim.period
         start = (math.floor(self.sim_time / period + 1e-9) + 1) * period
-        self.sim.reset(int(request.seed), int(request.episode), start)
-        self.commands[:] = 0.0
+        for team in self.teams:
+            # Team t plays seed + t, so that teams differ and team 0 is the single-team episode.
+            team.sim.reset(int(request.seed) + team.index, int(request.episode), start)
+            team.commands[:] = 0.0
+            team.sim.world.applied_input[:] = 0.0
         self.publish_time(start)
-        self.publish_poses(start, self.sim.world.poses())
-        self.sim.world.applied_input[:] = 0.0
+        for team in self.teams:
+            self.publish_poses(start, team.sim.world.poses(), team)
         self.publish_step()
         response.success = True
         response.message = (
@@ -209,16 +268,16 @@ class SimNode(Node):
         self.get_logger().info(response.message)
         return response
 
-    def on_cmd_vel(self, index: int, msg: Twist) -> None:
+    def on_cmd_vel(self, team: Team, index: int, msg: Twist) -> None:
         values = (msg.linear.x, msg.angular.z)
         if not all(math.isfinite(v) for v in values):
-            self.get_logger().warning(f"ignoring non-finite cmd_vel of {self.robot_names[index]}")
+            self.get_logger().warning(f"ignoring non-finite cmd_vel of {team.robot_names[index]}")
             return
-        self.commands[index] = values
-        self.command_stamp[index] = self.steady_s()
+        team.commands[index] = values
+        team.command_stamp[index] = self.steady_s()
 
-    def on_agent_step(self, msg: AgentStep) -> None:
-        sim = self.sim
+    def on_agent_step(self, team: Team, msg: AgentStep) -> None:
+        sim = team.sim
         if self.mode != "lockstep" or not sim.active or sim.done:
             return
         if msg.episode != sim.episode or msg.step != sim.step:
@@ -227,28 +286,35 @@ class SimNode(Node):
             self.get_logger().warning(f"ignoring malformed AgentStep from agent {msg.agent}")
             return
         if msg.agent in sim.lost:
-            self.get_logger().info(f"agent {msg.agent} is back")
+            self.get_logger().info(f"{team.namespace} agent {msg.agent} is back")
             sim.lost.discard(msg.agent)
-        self.acks[msg.agent] = np.asarray(msg.control, dtype=float)
+        team.acks[msg.agent] = np.asarray(msg.control, dtype=float)
         self.maybe_advance()
 
     def maybe_advance(self) -> None:
-        live = set(range(self.config.num_agents)) - self.sim.lost
-        if self.sim.active and not self.sim.done and live <= set(self.acks):
-            commands = np.zeros((self.config.num_agents, 2))
-            for agent, control in self.acks.items():
-                commands[agent] = control
-            self.advance_control_period(commands)
+        if not self.sim.active or self.sim.done:
+            return
+        if all(team.live_agents_answered() for team in self.teams):
+            self.advance_control_period()
 
-    def advance_control_period(self, commands: np.ndarray) -> None:
-        sim = self.sim
+    def advance_control_period(self) -> None:
+        commands = []
+        for team in self.teams:
+            u = np.zeros((self.config.num_agents, 2))
+            for agent, control in team.acks.items():
+                u[agent] = control
+            commands.append(u)
         completed = False
         while not completed:
-            t_before = sim.now_s
-            completed = sim.advance_substep(commands)
-            for stamp in mocap_stamps(t_before, sim.now_s, self.mocap_rate_hz, sim.start_s):
-                self.publish_poses(stamp, sim.poses_at(stamp))
-            self.publish_time(sim.now_s)
+            t_before = self.sim.now_s
+            for team, u in zip(self.teams, commands):
+                completed = team.sim.advance_substep(u)
+            for stamp in mocap_stamps(
+                t_before, self.sim.now_s, self.mocap_rate_hz, self.sim.start_s
+            ):
+                for team in self.teams:
+                    self.publish_poses(stamp, team.sim.poses_at(stamp), team)
+            self.publish_time(self.sim.now_s)
         self.publish_step()
 
     def watchdog(self) -> None:
@@ -261,13 +327,14 @@ class SimNode(Node):
             self.publish_step(resend=True)
         if self.steady_s() - self.waiting_since < self.lockstep_timeout_s:
             return
-        missing = set(range(self.config.num_agents)) - sim.lost - set(self.acks)
-        if missing:
-            self.get_logger().error(
-                f"no command from agents {sorted(missing)} for step {sim.step} within "
-                f"{self.lockstep_timeout_s} s: their robots stop"
-            )
-            sim.lost |= missing
+        for team in self.teams:
+            missing = set(range(self.config.num_agents)) - team.sim.lost - set(team.acks)
+            if missing:
+                self.get_logger().error(
+                    f"{team.namespace} no command from agents {sorted(missing)} for step "
+                    f"{sim.step} within {self.lockstep_timeout_s} s: their robots stop"
+                )
+                team.sim.lost |= missing
         self.maybe_advance()
 
     def realtime_tick(self) -> None:
@@ -277,17 +344,25 @@ class SimNode(Node):
         target = self.sim_time + 1.0 / self.mocap_rate_hz
         now = self.steady_s()
         stale_after = 0.5 / max(self.speed, 1e-9)
-        commands = self.commands.copy()
-        for index, stamp in enumerate(self.command_stamp):
-            if stamp is None or now - stamp > stale_after:
-                commands[index] = 0.0  # no fresh command: the robot's own watchdog stops it
+        commands = []
+        for team in self.teams:
+            u = team.commands.copy()
+            for index, stamp in enumerate(team.command_stamp):
+                if stamp is None or now - stamp > stale_after:
+                    u[index] = 0.0  # no fresh command: the robot's own watchdog stops it
+            commands.append(u)
         while sim.now_s < target - 1e-9 and not sim.done:
-            if sim.advance_substep(commands):
-                self.publish_poses(sim.now_s, sim.poses_at(sim.now_s))
+            completed = False
+            for team, u in zip(self.teams, commands):
+                completed = team.sim.advance_substep(u)
+            if completed:
+                for team in self.teams:
+                    self.publish_poses(sim.now_s, team.sim.poses_at(sim.now_s), team)
                 self.publish_time(sim.now_s)
                 self.publish_step()
         if not sim.done:
-            self.publish_poses(target, sim.poses_at(target))
+            for team in self.teams:
+                self.publish_poses(target, team.sim.poses_at(target), team)
             self.publish_time(target)
 
 

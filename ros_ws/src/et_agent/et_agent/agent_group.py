@@ -1,0 +1,79 @@
+"""Several agent nodes in one process (one executor), for large teams.
+
+    agent_group --task pushing --policy policies/pushing-event \\
+        --agent /team_0:0:robot_0 --agent /team_0:1:robot_1 ...
+
+Each ``--agent NAMESPACE:INDEX:ROBOT`` becomes an :class:`AgentNode` with those parameters;
+with many robots this keeps the process count (and DDS discovery) modest.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+
+import rclpy
+from et_core.policy import PolicyError
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+
+from et_agent.agent_node import AgentNode, _interrupt
+
+
+def parse(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--task", default="pushing")
+    parser.add_argument("--policy", required=True)
+    parser.add_argument(
+        "--agent",
+        action="append",
+        required=True,
+        help="NAMESPACE:INDEX:ROBOT, e.g. /team_1:2:robot_5 (namespace may be empty)",
+    )
+    return parser.parse_args(argv)
+
+
+def main(args: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if args is None else args
+    own = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
+    options = parse(own)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    executor = SingleThreadedExecutor()
+    nodes: list[AgentNode] = []
+    code = 0
+    try:
+        for spec in options.agent:
+            namespace, index, robot = spec.split(":")
+            node = AgentNode(
+                name=f"et_agent_{robot}",
+                namespace=namespace or None,
+                overrides=[
+                    Parameter("task", value=options.task),
+                    Parameter("policy", value=options.policy),
+                    Parameter("agent_index", value=int(index)),
+                    Parameter("robot_name", value=robot),
+                ],
+            )
+            nodes.append(node)
+            executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (PolicyError, ValueError) as error:
+        print(f"agent_group: {error}", file=sys.stderr)
+        code = 2
+    finally:
+        for node in nodes:
+            if rclpy.ok():
+                node.stop()  # zero command on exit
+            node.destroy_node()
+        rclpy.try_shutdown()
+    sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()
