@@ -2,7 +2,9 @@
 
     python scripts/ship_policy.py runs/pushing-event-s0 pushing-event [--episodes 1000]
 
-Copies ``policy/actor.pt`` and ``policy/policy.json`` and ``log.csv``, evaluates the policy on
+Copies the run's best-validated weights (``policy-best/``, chosen by the trainer's periodic
+evaluations on the validation seeds; ``policy/``, the final weights, with ``--final`` or when a run
+has no ``policy-best/``) and ``log.csv``, evaluates the policy on
 ``--episodes`` seeded episodes (the offline evaluation's seeds) and on the first
 ``REGRESSION_EPISODES`` of them, and writes both into ``policy.json`` (``evaluation`` and
 ``regression``). The regression block is what CI reproduces.
@@ -30,13 +32,17 @@ def main() -> int:
     parser.add_argument("run_dir")
     parser.add_argument("name")
     parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--final", action="store_true", help="ship the final, not the best")
     args = parser.parse_args()
     torch.set_num_threads(1)
     run = Path(args.run_dir)
     target = ROOT / "policies" / args.name
     target.mkdir(parents=True, exist_ok=True)
+    source = run / "policy"
+    if not args.final and (run / "policy-best" / "policy.json").exists():
+        source = run / "policy-best"
     for name in ("actor.pt", "policy.json"):
-        shutil.copy2(run / "policy" / name, target / name)
+        shutil.copy2(source / name, target / name)
     shutil.copy2(run / "log.csv", target / "log.csv")
     metadata = json.loads((target / "policy.json").read_text())
     config = config_from_dict(metadata["task_config"])
@@ -45,7 +51,7 @@ def main() -> int:
     regression = evaluate(policy, config, policy.comm_mode, REGRESSION_EPISODES)
     metadata["evaluation"] = dataclasses.asdict(full)
     metadata["regression"] = dataclasses.asdict(regression)
-    metadata["shipped_from"] = str(run)
+    metadata["shipped_from"] = str(source)
     (target / "policy.json").write_text(json.dumps(metadata, indent=2) + "\n")
     lo, hi = full.success_ci95
     print(

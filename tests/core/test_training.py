@@ -160,7 +160,13 @@ def test_train_cli_end_to_end(tmp_path):
     assert (meta["task"], meta["comm_mode"], meta["seed"]) == ("transport", "event", 3)
     assert meta["episodes"] == 16 and meta["env_steps"] == 160
     assert meta["train_config"]["task_overrides"] == TINY
-    assert meta["evaluation"]["episodes"] == 4
+    assert meta["validation"]["episodes"] == 4  # on the validation seeds
+    # The best validated weights are kept aside, with the best logged evaluation.
+    best = load_policy(out / "policy-best", config).metadata["validation"]
+    logged = [
+        (float(r["eval_success"]), float(r["eval_performance"])) for r in rows if r["eval_success"]
+    ]
+    assert (best["success_rate"], best["mean_performance"]) == pytest.approx(max(logged))
     from et_core.envs import make_env
 
     batch = run_episodes(make_env(config, 2, comm_mode="event"), policy, [0, 1])

@@ -20,6 +20,9 @@ from et_core.envs import make_env
 from et_core.rollout import Policy, run_episodes
 
 EVAL_SEED_BASE = 1_000_000_000
+VALIDATION_SEED_BASE = 1_500_000_000
+"""Seeds of the trainer's periodic evaluations (model selection), disjoint from both training
+and the final evaluation."""
 TRAIN_SEED_STRIDE = 10_000_000
 
 

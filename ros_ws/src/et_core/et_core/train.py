@@ -27,7 +27,7 @@ from tqdm import tqdm
 
 from et_core.config import COMM_MODES, config_to_dict, load_task_config
 from et_core.envs import make_env
-from et_core.evaluate import TRAIN_SEED_STRIDE, EvalResult, evaluate
+from et_core.evaluate import TRAIN_SEED_STRIDE, VALIDATION_SEED_BASE, EvalResult, evaluate
 from et_core.maddpg import MADDPG, MADDPGConfig, ReplayBuffer
 from et_core.policy import LoadedPolicy, policy_action_dim, save_policy, to_env_actions
 
@@ -144,6 +144,7 @@ class Trainer:
         self.env_steps = 0
         self.wall_s = 0.0
         self.last_eval: EvalResult | None = None
+        self.best_score: tuple[float, float] | None = None
         self.losses: dict[str, float] = {"critic_loss": float("nan"), "actor_loss": float("nan")}
 
     # ---- one batch of episodes -----------------------------------------------------------
@@ -189,14 +190,26 @@ class Trainer:
         """The current deterministic policy."""
         return LoadedPolicy(actor=self.learner.actor, metadata={"comm_mode": self.config.comm_mode})
 
-    def evaluate(self, episodes: int) -> EvalResult:
+    def evaluate(self, episodes: int, seed_base: int = VALIDATION_SEED_BASE) -> EvalResult:
+        """Deterministic policy on ``episodes`` seeded episodes (validation seeds by default)."""
         return evaluate(
             self.policy(),
             self.task_config,
             self.config.comm_mode,
             episodes,
             batch_size=min(episodes, 500),
+            seed_base=seed_base,
         )
+
+    def _keep_if_best(self, result: EvalResult) -> None:
+        """Export the weights to ``policy-best/`` when validation improves (success, then E).
+
+        DDPG-style learners oscillate; the best validated weights are what we ship, and their
+        reported numbers come from the separate evaluation seeds."""
+        score = (result.success_rate, result.mean_performance)
+        if self.best_score is None or score > self.best_score:
+            self.best_score = score
+            self.export_policy(result, directory="policy-best")
 
     # ---- persistence ---------------------------------------------------------------------
     def save_checkpoint(self) -> Path:
@@ -208,6 +221,7 @@ class Trainer:
                 "episodes": self.episodes,
                 "env_steps": self.env_steps,
                 "wall_s": self.wall_s,
+                "best_score": self.best_score,
                 "noise_generator": self.noise_generator.get_state(),
                 "sample_generator": self.sample_generator.get_state(),
                 "torch_rng": torch.get_rng_state(),
@@ -232,11 +246,12 @@ class Trainer:
         self.learner.load_state_dict(state["learner"])
         self.episodes, self.env_steps = state["episodes"], state["env_steps"]
         self.wall_s = state["wall_s"]
+        self.best_score = state.get("best_score")
         self.noise_generator.set_state(state["noise_generator"])
         self.sample_generator.set_state(state["sample_generator"])
         torch.set_rng_state(state["torch_rng"])
 
-    def export_policy(self, eval_result: EvalResult | None) -> Path:
+    def export_policy(self, eval_result: EvalResult | None, directory: str = "policy") -> Path:
         cfg = self.config
         extra = {
             "seed": cfg.seed,
@@ -248,10 +263,10 @@ class Trainer:
             "train_config": {k: v for k, v in dataclasses.asdict(cfg).items() if k != "maddpg"},
             "maddpg": dataclasses.asdict(cfg.maddpg),
             "task_config": config_to_dict(self.task_config),
-            "evaluation": dataclasses.asdict(eval_result) if eval_result else None,
+            "validation": dataclasses.asdict(eval_result) if eval_result else None,
         }
         return save_policy(
-            self.out_dir / "policy",
+            self.out_dir / directory,
             self.learner.actor,
             self.env,
             cfg.comm_mode,
@@ -309,6 +324,7 @@ class Trainer:
                         eval_comm_cost=self.last_eval.mean_comm_cost,
                         eval_success=self.last_eval.success_rate,
                     )
+                    self._keep_if_best(self.last_eval)
                 writer.writerow(row)
                 log_file.flush()
                 if cfg.checkpoint_every_episodes and (
