@@ -20,14 +20,16 @@ from et_core.envs import make_env
 from et_core.policy import PolicyError, load_policy
 from et_interfaces.msg import AgentStep, PayloadBroadcast
 from et_interfaces.srv import RequestFields
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import Bool
 
 from et_agent.agent_logic import AgentLogic
+from et_agent.safety import SafetyConfig, SafetyLayer
 
 # Deep history: reliable KEEP_LAST drops what a slow reader (the recorder) has not acked.
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -55,7 +57,15 @@ class AgentNode(Node):
         self.stale_after_s = float(p("stale_after_s", 0.5).value)
         self.num_dims = layout.num_dims
         self.num_fields = layout.num_fields
-        self.cmd_pub = self.create_publisher(Twist, f"/{self.robot_name}/cmd_vel", 10)
+        # Robot mode: commands go through the safety layer; dry-run publishes previews only.
+        self.dry_run = bool(p("dry_run", False).value)
+        default_cmd = f"/{self.robot_name}/cmd_vel" + ("_preview" if self.dry_run else "")
+        cmd_topic = p("cmd_topic", default_cmd).value
+        if self.dry_run and not cmd_topic.endswith("_preview"):
+            raise ValueError(f"dry_run publishes to a *_preview topic only, not {cmd_topic}")
+        self.stamped = p("cmd_type", "twist").value == "twist_stamped"
+        self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, cmd_topic, 10)
+        self.safety = self._make_safety(p, policy) if bool(p("safety", False).value) else None
         self.step_pub = self.create_publisher(AgentStep, "et/agent_steps", RELIABLE)
         self.client = self.create_client(RequestFields, "et/request_fields")
         self.create_subscription(PayloadBroadcast, "et/broadcast", self.on_broadcast, RELIABLE)
@@ -73,6 +83,65 @@ class AgentNode(Node):
             f"({policy.comm_mode})"
         )
 
+    def _make_safety(self, p, policy) -> SafetyLayer:
+        workspace = list(p("workspace", [0.0]).value)
+        if len(workspace) not in (1, 4):
+            raise ValueError(f"workspace needs [x_min, y_min, x_max, y_max], got {workspace}")
+        max_speed = float(p("max_speed_mps", 0.0).value)
+        max_turn = float(p("max_turn_rate_radps", 0.0).value)
+        config = SafetyConfig(
+            control_low=tuple(policy.metadata["control_low"]),
+            control_high=tuple(policy.metadata["control_high"]),
+            max_speed_mps=max_speed or None,
+            max_turn_rate_radps=max_turn or None,
+            stale_after_s=float(p("watchdog_s", 0.5).value),
+            use_estop=bool(p("use_estop", True).value),
+            estop_timeout_s=float(p("estop_timeout_s", 0.5).value),
+            workspace=tuple(workspace) if len(workspace) == 4 else None,
+        )
+        pose_topic = p("mocap_pose_topic", f"/vrpn_mocap/{self.robot_name}/pose").value
+        self.create_subscription(PoseStamped, pose_topic, self.on_pose, qos_profile_sensor_data)
+        latched = QoSProfile(
+            depth=1,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        self.create_subscription(Bool, p("estop_topic", "/et/estop").value, self.on_estop, latched)
+        self.create_timer(0.1, self.safety_watchdog, clock=self.steady)
+        self.safety_reasons: list[str] = []
+        return SafetyLayer(config)
+
+    def on_pose(self, msg: PoseStamped) -> None:
+        self.safety.on_pose(self.now_s(), msg.pose.position.x, msg.pose.position.y)
+
+    def on_estop(self, msg: Bool) -> None:
+        if msg.data and not self.safety.state.estop_engaged:
+            self.get_logger().error("e-stop engaged: stopping")
+        self.safety.on_estop(self.now_s(), msg.data)
+
+    def safety_watchdog(self) -> None:
+        reasons = self.safety.stop_reasons(self.now_s())
+        if reasons:
+            if reasons != self.safety_reasons:
+                self.get_logger().warning(f"robot held at zero: {'; '.join(reasons)}")
+            self.publish_command(np.zeros(2))
+        self.safety_reasons = reasons
+
+    def publish_command(self, u: np.ndarray) -> np.ndarray:
+        """Send ``u`` (through the safety layer in robot mode); returns what was sent."""
+        if self.safety is not None:
+            u, _ = self.safety.filter(self.now_s(), u)
+        if self.stamped:
+            msg = TwistStamped()
+            msg.header.stamp = self.get_clock().now().to_msg()
+            msg.header.frame_id = self.robot_name
+            twist = msg.twist
+        else:
+            msg = twist = Twist()
+        twist.linear.x, twist.angular.z = float(u[0]), float(u[1])
+        self.cmd_pub.publish(msg)
+        return u
+
     def now_s(self) -> float:
         return self.steady.now().nanoseconds * 1e-9
 
@@ -83,6 +152,8 @@ class AgentNode(Node):
         if self.pending is not None:
             self.finish(answer=None)  # a new step arrived first: act on what we have
         self.last_broadcast_s = self.now_s()
+        if self.safety is not None:
+            self.safety.on_broadcast(self.last_broadcast_s)
         agent_mask, field_mask = self.logic.request_for(msg.step)
         request = RequestFields.Request(
             requester=self.index,
@@ -118,6 +189,8 @@ class AgentNode(Node):
         n, d, num_fields = self.config.num_agents, self.num_dims, self.num_fields
         others = -np.ones((n, d))
         received = np.zeros((n, num_fields), dtype=bool)
+        if answer is not None and self.safety is not None:
+            self.safety.on_answer(self.now_s())
         if answer is not None and answer.accepted:
             others = np.asarray(answer.values, dtype=float).reshape(n, d)
             received = np.asarray(answer.received, dtype=bool).reshape(n, num_fields)
@@ -126,9 +199,7 @@ class AgentNode(Node):
             self.get_logger().warning(f"step {msg.step}: request rejected: {answer.error}")
         missed = int((agent_mask[:, None] & field_mask[None, :]).sum() - received.sum())
         decision = self.logic.decide(np.asarray(msg.values), self.last_own, others, received)
-        twist = Twist()
-        twist.linear.x, twist.angular.z = float(decision.u[0]), float(decision.u[1])
-        self.cmd_pub.publish(twist)
+        self.publish_command(decision.u)
         self.stopped = False
         step = AgentStep(
             episode=msg.episode,
@@ -153,7 +224,12 @@ class AgentNode(Node):
             self.stop()
 
     def stop(self) -> None:
-        self.cmd_pub.publish(Twist())
+        if self.stamped:
+            msg = TwistStamped()
+            msg.header.stamp = self.get_clock().now().to_msg()
+            self.cmd_pub.publish(msg)
+        else:
+            self.cmd_pub.publish(Twist())
         self.stopped = True
 
 

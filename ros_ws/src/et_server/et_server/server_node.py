@@ -15,7 +15,7 @@ from et_core.config import load_task_config
 from et_core.mocap import yaw_from_quaternion
 from et_interfaces.msg import CommCost, CommEvent, PayloadBroadcast, StepTick
 from et_interfaces.srv import RequestFields, ResetEpisode
-from geometry_msgs.msg import PoseStamped, TwistStamped
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -55,20 +55,41 @@ class ServerNode(Node):
             stale_after_s=float(p("stale_after_s", 0.5).value),
         )
         self.applied_stamp = [None] * n
-        for name in [payload, *self.robot_names]:
+        bodies = [payload, *self.robot_names]
+        pose_topics = list(p("pose_topics", [""]).value)  # per body, payload first; remaps
+        if pose_topics == [""]:
+            pose_topics = [f"{prefix}/{name}/{suffix}" for name in bodies]
+        if len(pose_topics) != len(bodies):
+            raise ValueError(
+                f"pose_topics needs {len(bodies)} topics (payload first), got {len(pose_topics)}"
+            )
+        for name, topic in zip(bodies, pose_topics):
             self.create_subscription(
                 PoseStamped,
-                f"{prefix}/{name}/{suffix}",
+                topic,
                 lambda msg, body=name: self.on_pose(body, msg),
                 qos_profile_sensor_data,
             )
+        # tick: freeze when the simulator says step k is posed (sim, lockstep or real time);
+        # timer: freeze every control period on this node's clock (robot mode, real mocap).
+        self.trigger = p("snapshot_trigger", "tick").value
+        if self.trigger not in ("tick", "timer"):
+            raise ValueError(f"snapshot_trigger must be tick or timer, got {self.trigger!r}")
+        applied_type = p("applied_input_type", "twist_stamped").value
+        if applied_type not in ("twist", "twist_stamped"):
+            raise ValueError(
+                f"applied_input_type must be twist or twist_stamped, got {applied_type!r}"
+            )
         for index, name in enumerate(self.robot_names):
             self.create_subscription(
-                TwistStamped,
+                Twist if applied_type == "twist" else TwistStamped,
                 f"/{name}/{applied_topic}",
                 lambda msg, i=index: self.on_applied(i, msg),
-                RELIABLE,
+                RELIABLE if applied_type == "twist_stamped" else 10,
             )
+        self.timer_step: int | None = None
+        if self.trigger == "timer":
+            self.create_timer(self.config.timing.control_period_s, self.on_period)
         self.create_subscription(StepTick, "et/tick", self.on_tick, RELIABLE)
         self.broadcast_pub = self.create_publisher(PayloadBroadcast, "et/broadcast", RELIABLE)
         self.cost_pub = self.create_publisher(CommCost, "et/comm_cost", RELIABLE)
@@ -87,8 +108,25 @@ class ServerNode(Node):
         self.create_timer(0.05, self.resend, clock=self.steady)
         self.get_logger().info(f"ready: task {self.config.task}, robots {self.robot_names}")
 
+    def on_period(self) -> None:
+        """Timer trigger: freeze the newest poses as control step k of the running episode."""
+        if self.timer_step is None:
+            return
+        if self.timer_step >= self.config.timing.episode_steps:
+            self.get_logger().info(f"episode {self.logic.episode} over")
+            self.timer_step = None
+            return
+        tick = StepTick(episode=self.logic.episode, step=self.timer_step)
+        tick.header.stamp = self.get_clock().now().to_msg()
+        self.pending, self.pending_since = tick, self.steady.now().nanoseconds * 1e-9
+        self.timer_step += 1
+        self.try_freeze()
+
     def on_reset(self, request: ResetEpisode.Request, response: ResetEpisode.Response):
         self.logic.reset(int(request.episode))
+        if self.trigger == "timer":
+            # Keep the robots' last poses: a real mocap stream does not restart with an episode.
+            self.timer_step = 0
         self.applied_stamp = [None] * self.config.num_agents
         self.pending = None
         self.current = None
@@ -109,12 +147,15 @@ class ServerNode(Node):
         elif self.pending is not None:
             self.try_freeze()
 
-    def on_applied(self, index: int, msg: TwistStamped) -> None:
-        error = self.logic.on_applied_input(index, msg.twist.linear.x, msg.twist.angular.z)
+    def on_applied(self, index: int, msg) -> None:
+        twist = msg.twist if isinstance(msg, TwistStamped) else msg
+        error = self.logic.on_applied_input(index, twist.linear.x, twist.angular.z)
         if error:
             self.get_logger().warning(error, throttle_duration_sec=1.0)
             return
-        self.applied_stamp[index] = stamp_seconds(msg.header.stamp)
+        stamped = isinstance(msg, TwistStamped)
+        now = self.get_clock().now().nanoseconds * 1e-9
+        self.applied_stamp[index] = stamp_seconds(msg.header.stamp) if stamped else now
         if self.pending is not None:
             self.try_freeze()
 
@@ -136,7 +177,8 @@ class ServerNode(Node):
             return
         t = stamp_seconds(tick.header.stamp)
         inputs_ready = all(s is not None and s >= t - 5e-7 for s in self.applied_stamp)
-        ready = self.logic.poses_ready(t) and inputs_ready
+        # Timer trigger: the newest poses are the snapshot (staleness is judged in freeze).
+        ready = self.trigger == "timer" or (self.logic.poses_ready(t) and inputs_ready)
         waited = self.steady.now().nanoseconds * 1e-9 - self.pending_since
         if not ready and waited < self.snapshot_timeout_s:
             return

@@ -101,7 +101,7 @@ class PushingSimulation:
 
     def advance_substep(self, commands: np.ndarray) -> bool:
         """Integrate one substep; returns True when this completed a control step."""
-        if not self.active or self.done:
+        if not self.active:
             raise RuntimeError("no running episode")
         self._before = (self.now_s, self.world.poses())
         self.world.step(self.applied_inputs(commands))

@@ -164,6 +164,7 @@ class SimNode(Node):
         self.last_sent_s = 0.0
         self.resend_after_s = float(p("resend_after_s", 0.25).value)
         self.sim_time = 0.0
+        self.stamp_offset_s = 0.0
         if self.mode == "lockstep":
             self.create_timer(0.05, self.watchdog, clock=self.steady)
         else:
@@ -177,6 +178,11 @@ class SimNode(Node):
         )
 
     # ---- helpers --------------------------------------------------------------------------
+    def stamp(self, sim_s: float):
+        """Header stamp of simulation time ``sim_s``: sim time with ``/clock``; without it,
+        the wall (system) time, as a motion-capture driver stamps its poses."""
+        return to_time(sim_s + self.stamp_offset_s)
+
     def steady_s(self) -> float:
         return self.steady.now().nanoseconds * 1e-9
 
@@ -188,7 +194,7 @@ class SimNode(Node):
             if reported is None:
                 continue
             msg = PoseStamped()
-            msg.header.stamp = to_time(stamp)
+            msg.header.stamp = self.stamp(stamp)
             msg.header.frame_id = self.frame_id
             msg.pose.position.x, msg.pose.position.y = float(reported[0]), float(reported[1])
             qx, qy, qz, qw = quaternion_from_yaw(reported[2])
@@ -199,7 +205,7 @@ class SimNode(Node):
     def publish_time(self, stamp: float) -> None:
         self.sim_time = stamp
         if self.publish_clock:
-            self.clock_pub.publish(ClockMsg(clock=to_time(stamp)))
+            self.clock_pub.publish(ClockMsg(clock=self.stamp(stamp)))
 
     def publish_step(self, resend: bool = False) -> None:
         """After control step k's poses: applied inputs, tick (or the episode result)."""
@@ -217,13 +223,13 @@ class SimNode(Node):
         applied = sim.world.applied_input
         for index, pub in enumerate(team.applied_pubs):
             msg = TwistStamped()
-            msg.header.stamp = to_time(stamp)
+            msg.header.stamp = self.stamp(stamp)
             msg.header.frame_id = team.robot_names[index]
             msg.twist.linear.x = float(applied[index, 0])
             msg.twist.angular.z = float(applied[index, 1])
             pub.publish(msg)
         tick = StepTick(episode=sim.episode, step=sim.step, done=sim.done)
-        tick.header.stamp = to_time(stamp)
+        tick.header.stamp = self.stamp(stamp)
         tick.header.frame_id = self.frame_id
         team.tick_pub.publish(tick)
         if resend:
@@ -240,7 +246,7 @@ class SimNode(Node):
                 performance=out.performance,
                 lost_agents=out.lost_agents,
             )
-            result.header.stamp = to_time(stamp)
+            result.header.stamp = self.stamp(stamp)
             result.header.frame_id = team.namespace or "/"
             team.result_pub.publish(result)
             self.get_logger().info(
@@ -252,6 +258,8 @@ class SimNode(Node):
     def on_reset(self, request: ResetEpisode.Request, response: ResetEpisode.Response):
         period = self.sim.period
         start = (math.floor(self.sim_time / period + 1e-9) + 1) * period
+        if not self.publish_clock:
+            self.stamp_offset_s = self.get_clock().now().nanoseconds * 1e-9 - start
         for team in self.teams:
             # Team t plays seed + t, so that teams differ and team 0 is the single-team episode.
             team.sim.reset(int(request.seed) + team.index, int(request.episode), start)
@@ -338,8 +346,10 @@ class SimNode(Node):
         self.maybe_advance()
 
     def realtime_tick(self) -> None:
+        # In real time the world keeps running after the episode's T steps (as a real one
+        # does); the episode result is published once, at step T.
         sim = self.sim
-        if not sim.active or sim.done:
+        if not sim.active:
             return
         target = self.sim_time + 1.0 / self.mocap_rate_hz
         now = self.steady_s()
@@ -351,7 +361,7 @@ class SimNode(Node):
                 if stamp is None or now - stamp > stale_after:
                     u[index] = 0.0  # no fresh command: the robot's own watchdog stops it
             commands.append(u)
-        while sim.now_s < target - 1e-9 and not sim.done:
+        while sim.now_s < target - 1e-9:
             completed = False
             for team, u in zip(self.teams, commands):
                 completed = team.sim.advance_substep(u)
@@ -359,11 +369,11 @@ class SimNode(Node):
                 for team in self.teams:
                     self.publish_poses(sim.now_s, team.sim.poses_at(sim.now_s), team)
                 self.publish_time(sim.now_s)
-                self.publish_step()
-        if not sim.done:
-            for team in self.teams:
-                self.publish_poses(target, team.sim.poses_at(target), team)
-            self.publish_time(target)
+                if sim.step <= sim.steps_per_episode:
+                    self.publish_step()
+        for team in self.teams:
+            self.publish_poses(target, team.sim.poses_at(target), team)
+        self.publish_time(target)
 
 
 def main(args: list[str] | None = None) -> None:

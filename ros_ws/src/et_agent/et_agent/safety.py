@@ -1,0 +1,122 @@
+"""Safety layer between a policy and a real robot, free of ROS (time is passed in, seconds).
+
+Every command the policy wants goes through :meth:`SafetyLayer.filter`, which returns what may
+be sent and, when it is zero, why:
+
+- clamp to the bounds the policy was trained with, and to optional stricter limits;
+- watchdog: zero when the robot's mocap pose, the server's broadcast or the server's answers
+  are older than ``stale_after_s`` (0.5 s);
+- e-stop: zero while the latched e-stop says stop, and when its heartbeat is older than
+  ``estop_timeout_s`` (a dead e-stop publisher stops the robots too);
+- geofence: zero when the robot's mocap position leaves the workspace rectangle.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class SafetyConfig:
+    """Limits of the safety layer."""
+
+    control_low: tuple[float, float]
+    """Trained lower bounds of u (from the policy file)."""
+    control_high: tuple[float, float]
+    """Trained upper bounds of u."""
+    max_speed_mps: float | None = None
+    """Optional stricter bound on |u_v| [m/s]."""
+    max_turn_rate_radps: float | None = None
+    """Optional stricter bound on |u_omega| [rad/s]."""
+    stale_after_s: float = 0.5
+    """Mocap pose, broadcast and server answers older than this stop the robot [s]."""
+    use_estop: bool = True
+    """Require a live e-stop heartbeat (a std_msgs/Bool, False = run) to move."""
+    estop_timeout_s: float = 0.5
+    """An e-stop heartbeat older than this stops the robot [s]."""
+    workspace: tuple[float, float, float, float] | None = None
+    """Geofence ``(x_min, y_min, x_max, y_max)`` [m] for the robot's mocap position."""
+
+
+@dataclass
+class SafetyState:
+    """The latest inputs the layer judges by (seconds on the caller's clock)."""
+
+    pose_s: float | None = None
+    pose_xy: tuple[float, float] | None = None
+    broadcast_s: float | None = None
+    answer_s: float | None = None
+    estop_s: float | None = None
+    estop_engaged: bool = False
+    reasons: list[str] = field(default_factory=list)
+
+
+class SafetyLayer:
+    """Filters commands; keeps the latest pose, broadcast, answer and e-stop times."""
+
+    def __init__(self, config: SafetyConfig) -> None:
+        self.config = config
+        low = np.array(config.control_low, dtype=float)
+        high = np.array(config.control_high, dtype=float)
+        if config.max_speed_mps is not None:
+            low[0], high[0] = max(low[0], -config.max_speed_mps), min(high[0], config.max_speed_mps)
+        if config.max_turn_rate_radps is not None:
+            limit = config.max_turn_rate_radps
+            low[1], high[1] = max(low[1], -limit), min(high[1], limit)
+        self.low, self.high = low, high
+        self.state = SafetyState()
+
+    # ---- inputs ---------------------------------------------------------------------------
+    def on_pose(self, now_s: float, x: float, y: float) -> None:
+        if math.isfinite(x) and math.isfinite(y):
+            self.state.pose_s, self.state.pose_xy = now_s, (x, y)
+
+    def on_broadcast(self, now_s: float) -> None:
+        self.state.broadcast_s = now_s
+
+    def on_answer(self, now_s: float) -> None:
+        self.state.answer_s = now_s
+
+    def on_estop(self, now_s: float, engaged: bool) -> None:
+        """Latched: an engaged e-stop stays engaged until a message releases it."""
+        self.state.estop_s = now_s
+        self.state.estop_engaged = bool(engaged)
+
+    # ---- decision -------------------------------------------------------------------------
+    def stop_reasons(self, now_s: float) -> list[str]:
+        """Why the robot must stand still now (empty: it may move)."""
+        c, s = self.config, self.state
+        reasons = []
+        for name, stamp in (
+            ("mocap pose", s.pose_s),
+            ("broadcast", s.broadcast_s),
+            ("server answer", s.answer_s),
+        ):
+            if stamp is None:
+                reasons.append(f"no {name} yet")
+            elif now_s - stamp > c.stale_after_s:
+                reasons.append(f"{name} stale ({now_s - stamp:.2f} s)")
+        if c.use_estop:
+            if s.estop_s is None:
+                reasons.append("no e-stop heartbeat yet")
+            elif now_s - s.estop_s > c.estop_timeout_s:
+                reasons.append(f"e-stop heartbeat lost ({now_s - s.estop_s:.2f} s)")
+            elif s.estop_engaged:
+                reasons.append("e-stop engaged")
+        if c.workspace is not None and s.pose_xy is not None:
+            x_min, y_min, x_max, y_max = c.workspace
+            x, y = s.pose_xy
+            if not (x_min <= x <= x_max and y_min <= y <= y_max):
+                reasons.append(f"outside the geofence at ({x:.2f}, {y:.2f}) m")
+        return reasons
+
+    def filter(self, now_s: float, u: np.ndarray) -> tuple[np.ndarray, list[str]]:
+        """The command that may be sent for the policy's ``u``, and the reasons if it is zero."""
+        reasons = self.stop_reasons(now_s)
+        u = np.asarray(u, dtype=float)
+        if reasons or not np.all(np.isfinite(u)):
+            return np.zeros(2), reasons or ["non-finite command"]
+        return np.clip(u, self.low, self.high), []

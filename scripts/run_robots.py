@@ -1,0 +1,307 @@
+#!/usr/bin/env python3
+"""Robot mode: run a trained policy on real robots under a motion-capture system (no simulator).
+
+    python scripts/run_robots.py --rig docs/rig.example.yaml
+
+Starts the observation server (snapshots on its own clock every control period, from the mocap
+poses), one agent per robot with the safety layer (clamp, watchdog, e-stop, geofence, zero on
+exit), and the recorder. Before anything moves it runs a pre-flight check: every body must be
+seen at the expected rate with finite poses, and the policy must match the task and team size;
+otherwise it refuses to start and says what is wrong. Discovery stays on loopback unless the rig
+file says ``discovery: subnet`` (the one explicit way to widen it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from et_core.config import _build, load_task_config
+from run_graph import ROOT, Graph, GraphOptions, executable
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """One robot of the rig."""
+
+    name: str
+    """Robot name (agent i is the i-th robot listed)."""
+    pose_topic: str
+    """Its mocap pose topic (geometry_msgs/PoseStamped)."""
+    cmd_topic: str
+    """Where its driver takes velocity commands."""
+    cmd_type: str = "twist"
+    """twist (geometry_msgs/Twist) or twist_stamped (geometry_msgs/TwistStamped)."""
+
+
+@dataclass(frozen=True)
+class RigConfig:
+    """A motion-capture rig with robots (YAML; unknown keys are errors)."""
+
+    task: str
+    """Task name or YAML path; its goal and layout are what the policy was trained for."""
+    policy: str
+    """Policy directory."""
+    payload_pose_topic: str
+    """The payload's mocap pose topic."""
+    robots: tuple[RobotSpec, ...]
+    """The robots, in agent order."""
+    mocap_rate_hz: float = 120.0
+    """Expected pose rate per body; pre-flight requires at least 80% of it."""
+    workspace: tuple[float, float, float, float] = (-1.0, -1.5, 3.5, 1.5)
+    """Geofence (x_min, y_min, x_max, y_max) [m] for every robot."""
+    max_speed_mps: float = 0.0
+    """Optional stricter |u_v| limit (0: the trained bound)."""
+    max_turn_rate_radps: float = 0.0
+    """Optional stricter |u_omega| limit (0: the trained bound)."""
+    watchdog_s: float = 0.5
+    """Mocap, broadcast or server older than this stops the robots [s]."""
+    estop_topic: str = "/et/estop"
+    """Latched std_msgs/Bool e-stop (True = stop), with a heartbeat."""
+    estop_timeout_s: float = 0.5
+    """A heartbeat older than this stops the robots [s]."""
+    dry_run: bool = False
+    """Publish commands to <cmd_topic>_preview only."""
+    discovery: str = "localhost"
+    """localhost (default) or subnet: widening DDS discovery is an explicit deployment choice."""
+    domain_id: int = 42
+
+
+def load_rig(path: str | Path) -> RigConfig:
+    data = yaml.safe_load(Path(path).read_text())
+    if isinstance(data, dict) and "robots" in data:
+        data = dict(data, robots=[dict(r) for r in data["robots"]])
+    rig = _build(RigConfig, data)
+    if rig.discovery not in ("localhost", "subnet"):
+        raise ValueError(f"discovery must be localhost or subnet, got {rig.discovery!r}")
+    for robot in rig.robots:
+        if robot.cmd_type not in ("twist", "twist_stamped"):
+            raise ValueError(f"robots[{robot.name}].cmd_type must be twist or twist_stamped")
+    return rig
+
+
+def preflight(graph: Graph, rig: RigConfig, seconds: float = 2.0) -> list[str]:
+    """Problems that forbid starting (empty: go)."""
+    from et_core.policy import PolicyError, load_policy
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.qos import qos_profile_sensor_data
+
+    problems = []
+    config = load_task_config(rig.task)
+    if len(rig.robots) != config.num_agents:
+        problems.append(
+            f"the rig has {len(rig.robots)} robots, the task '{config.task}' "
+            f"needs {config.num_agents}"
+        )
+    else:
+        try:
+            load_policy(rig.policy, config)
+        except PolicyError as error:
+            problems.append(f"policy: {error}")
+    topics = [rig.payload_pose_topic, *(r.pose_topic for r in rig.robots)]
+    counts = dict.fromkeys(topics, 0)
+    bad = dict.fromkeys(topics, 0)
+
+    def count(topic, msg) -> None:
+        p = msg.pose.position
+        if math.isfinite(p.x) and math.isfinite(p.y):
+            counts[topic] += 1
+        else:
+            bad[topic] += 1
+
+    subs = [
+        graph.node.create_subscription(
+            PoseStamped, t, lambda m, t=t: count(t, m), qos_profile_sensor_data
+        )
+        for t in topics
+    ]
+    graph.spin_for(seconds)
+    for sub in subs:
+        graph.node.destroy_subscription(sub)
+    expected = 0.8 * rig.mocap_rate_hz * seconds
+    for topic in topics:
+        if counts[topic] < expected:
+            problems.append(
+                f"{topic}: {counts[topic] / seconds:.0f} Hz of finite poses, "
+                f"expected >= {0.8 * rig.mocap_rate_hz:.0f} Hz"
+            )
+        if bad[topic]:
+            problems.append(f"{topic}: {bad[topic]} non-finite poses")
+    return problems
+
+
+@dataclass
+class RobotRun:
+    graph: Graph
+    rig: RigConfig
+    final_payload: tuple[float, float] | None = None
+    commands: dict[str, list] = field(default_factory=dict)
+
+
+def start(rig: RigConfig, log_dir: Path, record: str | None) -> RobotRun:
+    options = GraphOptions(
+        task=rig.task,
+        policy=rig.policy,
+        record=record,
+        log_dir=str(log_dir),
+        domain_id=rig.domain_id,
+    )
+    graph = Graph(options)
+    if rig.discovery == "subnet":
+        graph.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
+    config = load_task_config(rig.task)
+    graph.config, graph.num_agents = config, config.num_agents
+    graph._init_ros()
+    return RobotRun(graph=graph, rig=rig)
+
+
+def launch_nodes(run: RobotRun) -> None:
+    rig, graph = run.rig, run.graph
+    policy = str(Path(rig.policy).resolve())
+    names = [r.name for r in rig.robots]
+    common = ["--ros-args", "-p", f"task:={rig.task}"]
+    graph._start(
+        "server",
+        [
+            executable("et_server", "server_node"),
+            *common,
+            "-p",
+            "snapshot_trigger:=timer",
+            "-p",
+            "applied_input_type:=twist",
+            "-p",
+            "applied_input_topic:=cmd_vel",
+            "-p",
+            f"robot_names:=[{','.join(names)}]",
+            "-p",
+            f"pose_topics:=[{','.join([rig.payload_pose_topic, *(r.pose_topic for r in rig.robots)])}]",
+            "-p",
+            f"stale_after_s:={rig.watchdog_s}",
+        ],
+    )
+    if graph.options.record:
+        graph._start(
+            "recorder",
+            [
+                executable("et_server", "recorder_node"),
+                "--ros-args",
+                "-p",
+                f"output:={Path(graph.options.record).resolve()}",
+            ],
+        )
+    workspace = ",".join(str(v) for v in rig.workspace)
+    for index, robot in enumerate(rig.robots):
+        graph._start(
+            f"agent_{index}",
+            [
+                executable("et_agent", "agent_node"),
+                *common,
+                "-p",
+                f"agent_index:={index}",
+                "-p",
+                f"robot_name:={robot.name}",
+                "-p",
+                f"policy:={policy}",
+                "-p",
+                "safety:=true",
+                "-p",
+                f"mocap_pose_topic:={robot.pose_topic}",
+                "-p",
+                f"cmd_topic:={robot.cmd_topic + ('_preview' if rig.dry_run else '')}",
+                "-p",
+                f"cmd_type:={robot.cmd_type}",
+                "-p",
+                f"dry_run:={str(rig.dry_run).lower()}",
+                "-p",
+                f"workspace:=[{workspace}]",
+                "-p",
+                f"max_speed_mps:={rig.max_speed_mps}",
+                "-p",
+                f"max_turn_rate_radps:={rig.max_turn_rate_radps}",
+                "-p",
+                f"watchdog_s:={rig.watchdog_s}",
+                "-p",
+                f"estop_topic:={rig.estop_topic}",
+                "-p",
+                f"estop_timeout_s:={rig.estop_timeout_s}",
+                "-r",
+                f"__node:=et_agent_{robot.name}",
+            ],
+        )
+
+
+def wait_agents(run: RobotRun, timeout_s: float = 60.0) -> None:
+    graph = run.graph
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if graph.failed_processes():
+            raise RuntimeError(f"nodes exited during start-up: {graph.failed_processes()}")
+        if (
+            graph.server_reset.service_is_ready()
+            and graph.node.count_publishers("/et/agent_steps") >= graph.num_agents
+            and graph.node.count_subscribers("/et/broadcast") >= graph.num_agents
+        ):
+            graph.spin_for(1.0)
+            return
+        graph.spin_for(0.1)
+    raise TimeoutError("robot-mode nodes not ready")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rig", required=True)
+    parser.add_argument("--out", default=str(ROOT / "runs" / "robot"))
+    parser.add_argument(
+        "--software-estop",
+        action="store_true",
+        help="publish the e-stop heartbeat (released) from this console",
+    )
+    args = parser.parse_args(argv)
+    rig = load_rig(args.rig)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    run = start(rig, out / "logs", str(out / "run.mcap"))
+    graph = run.graph
+    problems = preflight(graph, rig)
+    if problems:
+        print("run_robots: pre-flight failed, not starting:", file=sys.stderr)
+        for problem in problems:
+            print(f"  - {problem}", file=sys.stderr)
+        graph.stop()
+        return 3
+    print("run_robots: pre-flight ok")
+    estop = None
+    if args.software_estop:
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import Bool
+
+        latched = QoSProfile(
+            depth=1,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        estop = graph.node.create_publisher(Bool, rig.estop_topic, latched)
+        graph.node.create_timer(0.1, lambda: estop.publish(Bool(data=False)))
+    try:
+        launch_nodes(run)
+        wait_agents(run)
+        from et_interfaces.srv import ResetEpisode
+
+        graph._call(graph.server_reset, ResetEpisode.Request(seed=0, episode=0))
+        config = graph.config
+        graph.spin_for(config.timing.control_period_s * (config.timing.episode_steps + 2))
+    finally:
+        codes = graph.stop()
+    print(f"run_robots: done; exit codes {codes}")
+    return 1 if any(code not in (0, None) for code in codes.values()) else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,199 @@
+"""Robot mode against a stand-in rig: the sim node configured to look like the mocap driver and
+the robots (vrpn topics, sensor QoS, no /clock, real time, wall-clock stamps)."""
+
+from __future__ import annotations
+
+import math
+import random
+import time
+from pathlib import Path
+
+import pytest
+from et_core.config import load_task_config
+from et_core.envs import make_env
+from et_core.evaluate import EVAL_SEED_BASE
+from et_core.policy import load_policy
+from et_core.rollout import run_episodes
+from run_graph import executable
+from run_robots import RigConfig, RobotSpec, launch_nodes, preflight, start, wait_agents
+
+POLICY = Path(__file__).resolve().parents[2] / "policies" / "pushing-event"
+
+
+def rig_config(**changes) -> RigConfig:
+    robots = tuple(
+        RobotSpec(f"robot_{i}", f"/vrpn_mocap/robot_{i}/pose", f"/robot_{i}/cmd_vel")
+        for i in range(3)
+    )
+    base = {
+        "task": "pushing",
+        "policy": str(POLICY),
+        "payload_pose_topic": "/vrpn_mocap/payload/pose",
+        "robots": robots,
+        "domain_id": random.Random().randint(100, 200),
+    }
+    base.update(changes)
+    return RigConfig(**base)
+
+
+def healthy_seed() -> int:
+    """An episode the policy solves offline when no robot fails: the rig has healthy robots."""
+    config = load_task_config("pushing", {"failure.enabled": False})
+    policy = load_policy(POLICY, load_task_config("pushing"))
+    seeds = list(range(EVAL_SEED_BASE, EVAL_SEED_BASE + 20))
+    batch = run_episodes(make_env(config, 20, comm_mode=policy.comm_mode), policy, seeds)
+    for seed, ok in zip(seeds, batch.success.tolist()):
+        if ok:
+            return seed
+    pytest.fail("the shipped policy solves none of 20 healthy episodes offline")
+
+
+class Rig:
+    """A robot-mode run with its stand-in rig and a console subscribing to commands."""
+
+    def __init__(self, tmp_path: Path, seed: int, **changes) -> None:
+        from geometry_msgs.msg import PoseStamped, Twist
+        from rclpy.qos import (
+            DurabilityPolicy,
+            QoSProfile,
+            ReliabilityPolicy,
+            qos_profile_sensor_data,
+        )
+        from std_msgs.msg import Bool
+
+        self.rig = rig_config(**changes)
+        self.run = start(self.rig, tmp_path / "logs", str(tmp_path / "run.mcap"))
+        g = self.graph = self.run.graph
+        g._start(
+            "rig",
+            [
+                executable("et_sim", "sim_node"),
+                "--ros-args",
+                "-p",
+                "mode:=realtime",
+                "-p",
+                "publish_clock:=false",
+                "-p",
+                "failure:=off",
+            ],
+        )
+        from et_interfaces.srv import ResetEpisode
+
+        self.commands: list[tuple[float, float]] = []
+        self.payload: tuple[float, float] | None = None
+        g.node.create_subscription(
+            Twist,
+            "/robot_1/cmd_vel",
+            lambda m: self.commands.append((time.monotonic(), m.linear.x)),
+            10,
+        )
+        g.node.create_subscription(
+            PoseStamped,
+            "/vrpn_mocap/payload/pose",
+            lambda m: setattr(self, "payload", (m.pose.position.x, m.pose.position.y)),
+            qos_profile_sensor_data,
+        )
+        latched = QoSProfile(
+            depth=1,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        self.estop_pub = g.node.create_publisher(Bool, "/et/estop", latched)
+        self.estop_engaged = False
+        self.heartbeat = True
+        g.node.create_timer(0.1, self._heartbeat)
+        client = g.node.create_client(ResetEpisode, "/et/sim/reset")
+        deadline = time.monotonic() + 30
+        while not client.service_is_ready() and time.monotonic() < deadline:
+            g.spin_for(0.1)
+        g._call(client, ResetEpisode.Request(seed=seed, episode=0))  # place the objects
+
+    def _heartbeat(self) -> None:
+        from std_msgs.msg import Bool
+
+        if self.heartbeat:
+            self.estop_pub.publish(Bool(data=self.estop_engaged))
+
+    def go(self) -> None:
+        from et_interfaces.srv import ResetEpisode
+
+        launch_nodes(self.run)
+        wait_agents(self.run)
+        self.graph._call(self.graph.server_reset, ResetEpisode.Request(seed=0, episode=0))
+
+    def commands_since(self, t: float) -> list[float]:
+        return [u for stamp, u in self.commands if stamp >= t]
+
+
+def test_preflight_refuses_a_wrong_team_and_a_missing_body(tmp_path):
+    rig = Rig(tmp_path, EVAL_SEED_BASE)
+    try:
+        two = rig_config(robots=rig.rig.robots[:2])
+        assert any(
+            "the rig has 2 robots, the task 'pushing' needs 3" in p
+            for p in preflight(rig.graph, two, seconds=1.0)
+        )
+        missing = rig_config(payload_pose_topic="/vrpn_mocap/box/pose")
+        problems = preflight(rig.graph, missing, seconds=1.0)
+        assert problems == ["/vrpn_mocap/box/pose: 0 Hz of finite poses, expected >= 96 Hz"]
+        assert preflight(rig.graph, rig.rig, seconds=1.0) == []
+    finally:
+        rig.graph.stop()
+
+
+def test_robot_mode_drives_the_stand_in_rig_to_success(tmp_path):
+    rig = Rig(tmp_path, healthy_seed())
+    try:
+        assert preflight(rig.graph, rig.rig) == []
+        rig.go()
+        config = load_task_config("pushing")
+        rig.graph.spin_for(config.timing.control_period_s * config.timing.episode_steps + 1.0)
+        x, y = rig.payload
+        distance = math.hypot(config.episode.goal_m[0] - x, config.episode.goal_m[1] - y)
+    finally:
+        codes = rig.graph.stop()
+    assert distance <= config.success_radius_m, f"payload ended {distance:.2f} m from the goal"
+    assert all(code == 0 for code in codes.values()), codes
+
+
+def test_estop_heartbeat_and_watchdog_stop_the_robots(tmp_path):
+    rig = Rig(tmp_path, EVAL_SEED_BASE)
+    try:
+        rig.go()
+        rig.graph.spin_for(3.0)
+        assert any(abs(u) > 1e-3 for u in rig.commands_since(time.monotonic() - 2.0))
+        # E-stop engaged: only zeros from 0.3 s on.
+        rig.estop_engaged = True
+        t = time.monotonic()
+        rig.graph.spin_for(1.5)
+        assert all(u == 0.0 for u in rig.commands_since(t + 0.3))
+        # Released: it drives again. Then the heartbeat dies: zeros again.
+        rig.estop_engaged = False
+        t = time.monotonic()
+        rig.graph.spin_for(1.5)
+        assert any(abs(u) > 1e-3 for u in rig.commands_since(t))
+        rig.heartbeat = False
+        t = time.monotonic()
+        rig.graph.spin_for(1.5)
+        assert all(u == 0.0 for u in rig.commands_since(t + 0.7))
+        # Mocap lost (the rig stops): the watchdog holds the robots at zero.
+        rig.heartbeat = True
+        rig.graph.spin_for(1.0)
+        rig.graph.kill("rig")
+        t = time.monotonic()
+        rig.graph.spin_for(2.0)
+        later = rig.commands_since(t + 0.8)
+        assert later and all(u == 0.0 for u in later)
+    finally:
+        rig.graph.stop()
+
+
+def test_geofence_holds_robots_outside_the_workspace(tmp_path):
+    rig = Rig(tmp_path, EVAL_SEED_BASE, workspace=(0.0, -1.0, 3.0, 1.0))  # robots start at x<0
+    try:
+        rig.go()
+        t = time.monotonic()
+        rig.graph.spin_for(3.0)
+        assert rig.commands_since(t) and all(u == 0.0 for u in rig.commands_since(t))
+    finally:
+        rig.graph.stop()

@@ -1,0 +1,68 @@
+"""The robot safety layer: every stop condition can stop the robot, and clamping holds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from et_agent.safety import SafetyConfig, SafetyLayer
+
+
+def live_layer(**kwargs) -> SafetyLayer:
+    config = SafetyConfig(control_low=(-0.2, -0.5), control_high=(0.2, 0.5), **kwargs)
+    layer = SafetyLayer(config)
+    for feed in (layer.on_broadcast, layer.on_answer):
+        feed(10.0)
+    layer.on_pose(10.0, 0.0, 0.0)
+    layer.on_estop(10.0, engaged=False)
+    return layer
+
+
+def test_clamps_to_trained_and_stricter_bounds():
+    layer = live_layer(max_speed_mps=0.1)
+    u, reasons = layer.filter(10.1, np.array([0.5, -2.0]))
+    assert reasons == [] and u.tolist() == [0.1, -0.5]
+
+
+@pytest.mark.parametrize("stale", ["pose", "broadcast", "answer"])
+def test_watchdog_stops_on_stale_inputs(stale):
+    layer = live_layer()
+    layer.on_broadcast(10.4)
+    layer.on_answer(10.4)
+    layer.on_pose(10.4, 0.0, 0.0)
+    layer.on_estop(10.4, engaged=False)
+    getattr(layer, f"on_{stale}")(*((9.0,) if stale != "pose" else (9.0, 0.0, 0.0)))
+    u, reasons = layer.filter(10.45, np.array([0.2, 0.0]))
+    assert u.tolist() == [0.0, 0.0] and any("stale" in r for r in reasons)
+
+
+def test_estop_is_latched_and_needs_a_heartbeat():
+    layer = live_layer()
+    layer.on_estop(10.1, engaged=True)
+    assert layer.filter(10.2, np.array([0.2, 0.0]))[1] == ["e-stop engaged"]
+    layer.on_estop(10.3, engaged=False)
+    layer.on_broadcast(10.3)
+    layer.on_answer(10.3)
+    layer.on_pose(10.3, 0.0, 0.0)
+    assert layer.filter(10.35, np.array([0.2, 0.0]))[1] == []
+    # The heartbeat stops: the robots stop too.
+    u, reasons = layer.filter(10.9, np.array([0.2, 0.0]))
+    assert u.tolist() == [0.0, 0.0] and any("e-stop heartbeat lost" in r for r in reasons)
+
+
+def test_geofence():
+    layer = live_layer(workspace=(-1.0, -1.0, 3.0, 1.0))
+    assert layer.filter(10.1, np.array([0.2, 0.0]))[1] == []
+    layer.on_pose(10.1, 3.2, 0.0)
+    u, reasons = layer.filter(10.2, np.array([0.2, 0.0]))
+    assert u.tolist() == [0.0, 0.0] and "outside the geofence" in reasons[0]
+
+
+def test_nothing_received_yet_means_stop():
+    layer = SafetyLayer(SafetyConfig(control_low=(-0.2, -0.5), control_high=(0.2, 0.5)))
+    u, reasons = layer.filter(0.0, np.array([0.1, 0.1]))
+    assert u.tolist() == [0.0, 0.0] and "no mocap pose yet" in reasons
+
+
+def test_non_finite_command_is_zeroed():
+    layer = live_layer()
+    assert layer.filter(10.1, np.array([np.nan, 0.0]))[0].tolist() == [0.0, 0.0]
