@@ -74,7 +74,7 @@ class Rig:
                 "-p",
                 "publish_clock:=false",
                 "-p",
-                "failure:=off",
+                "failure:=disabled",
             ],
         )
         from et_interfaces.srv import ResetEpisode

@@ -57,6 +57,7 @@ class AgentNode(Node):
         self.stale_after_s = float(p("stale_after_s", 0.5).value)
         self.num_dims = layout.num_dims
         self.num_fields = layout.num_fields
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         # Robot mode: commands go through the safety layer; dry-run publishes previews only.
         self.dry_run = bool(p("dry_run", False).value)
         default_cmd = f"/{self.robot_name}/cmd_vel" + ("_preview" if self.dry_run else "")
@@ -69,7 +70,6 @@ class AgentNode(Node):
         self.step_pub = self.create_publisher(AgentStep, "et/agent_steps", RELIABLE)
         self.client = self.create_client(RequestFields, "et/request_fields")
         self.create_subscription(PayloadBroadcast, "et/broadcast", self.on_broadcast, RELIABLE)
-        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.last_broadcast_s: float | None = None
         self.last_own = -np.ones(self.num_dims)
         self.pending = None  # (broadcast msg, future, received-at seconds, agent mask, field mask)

@@ -82,7 +82,8 @@ class SimNode(Node):
         self.frame_id = p("frame_id", "world").value
         self.lockstep_timeout_s = float(p("lockstep_timeout_s", 2.0).value)
         contact_model = p("contact_model", "spring").value
-        failure = p("failure", "config").value  # config | on | off
+        # config | enabled | disabled (not on/off: YAML would read those as booleans)
+        failure = p("failure", "config").value
         num_teams = int(p("teams", 1).value)
         spacing = float(p("team_spacing_m", 3.0).value)
         self.config = load_task_config(task)
@@ -101,7 +102,10 @@ class SimNode(Node):
             raise ValueError(f"robot_names has {len(robot_names)} names, the task has {n}")
         if num_teams < 1:
             raise ValueError(f"parameter teams must be >= 1, got {num_teams}")
-        failure_enabled = {"config": None, "on": True, "off": False}[failure]
+        choices = {"config": None, "enabled": True, "disabled": False}
+        if failure not in choices:
+            raise ValueError(f"parameter failure must be one of {list(choices)}, got {failure!r}")
+        failure_enabled = choices[failure]
 
         # Sensor-data QoS as a mocap driver offers it, but a deeper history: in lockstep a
         # control period's samples leave in one burst. Reliable poses keep all samples (a slow
