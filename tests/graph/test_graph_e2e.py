@@ -130,3 +130,21 @@ def test_policy_for_the_wrong_task_is_refused(tiny_transport_policy, tmp_path):
     )
     assert result.returncode == 2
     assert "task is 'transport' but the task 'pushing'" in result.stderr
+
+
+def test_replay_reproduces_the_recorded_decisions(graph, tiny_pushing_policy, tmp_path):
+    from replay import replay
+
+    graph.wait_ready()
+    graph.run_episode(0, SEED)
+    graph.stop()
+    result = replay(
+        graph.options.record,
+        str(tiny_pushing_policy),
+        speed=1.0,
+        log_dir=str(tmp_path / "replay_logs"),
+    )
+    assert result.missing == 0 and result.steps_compared == 3 * 150
+    # Same data, same policy: the same commands, except where a field answer missed its
+    # 50 ms budget in one of the two runs (a loaded machine).
+    assert result.identical_fraction >= 0.95

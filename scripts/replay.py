@@ -1,0 +1,207 @@
+#!/usr/bin/env python3
+"""Replay a recorded MCAP into the graph and compare the policy's decisions with the recorded ones.
+
+    python scripts/replay.py runs/demo/run.mcap --policy policies/pushing-event --speed 4
+
+Plays the recorded mocap poses (``/vrpn_mocap/*``), the robots' applied inputs and, when the
+recording has them, the simulator's step ticks, at their original timing divided by ``--speed``
+into a fresh server and dry-run agents (their commands go to ``*_preview`` topics, never to a
+robot). Recordings without ticks (a real rig) are snapshot on the server's own timer instead.
+Each agent's decision for every (episode, step) is compared with the recorded ``/et/agent_steps``:
+the command the policy would have sent vs the one it sent.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from mcap.reader import make_reader
+from run_graph import ROOT, Graph, GraphOptions, executable
+
+REPLAYED = ("/vrpn_mocap/", "/et/tick")
+
+
+def message_class(type_name: str):
+    package, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+@dataclass
+class Comparison:
+    steps_compared: int
+    max_abs_difference: float
+    """Largest |u_replayed - u_recorded| over all agents, steps and both inputs."""
+    median_abs_difference: float
+    missing: int
+    """Recorded decisions the replay did not reproduce (no decision for that step)."""
+    identical_fraction: float
+    """Share of compared decisions within 1e-6 of the recorded command (a field answer that
+    missed its time budget in one run but not the other changes a decision)."""
+
+
+def read_messages(path: str | Path):
+    """``(log_time_ns, topic, type, raw bytes)`` in log-time order."""
+    with open(path, "rb") as stream:
+        reader = make_reader(stream)
+        for schema, channel, message in reader.iter_messages(log_time_order=True):
+            yield message.log_time, channel.topic, schema.name, message.data
+
+
+def recorded_decisions(path: str | Path) -> dict[tuple[int, int, int], np.ndarray]:
+    from mcap_ros2.reader import read_ros2_messages
+
+    out = {}
+    for item in read_ros2_messages(str(path), topics=["/et/agent_steps"]):
+        m = item.ros_msg
+        out.setdefault((m.episode, m.step, m.agent), np.asarray(m.control, dtype=float))
+    return out
+
+
+def replay(
+    recording: str,
+    policy: str,
+    speed: float = 1.0,
+    log_dir: str | None = None,
+    task: str = "pushing",
+    lockstep: bool = True,
+) -> Comparison:
+    """Replay ``recording``; with ``lockstep`` (recordings with ticks), a step is released only
+    once every agent has decided the previous one, otherwise messages keep their timing."""
+    from et_interfaces.msg import AgentStep
+    from et_interfaces.srv import ResetEpisode
+    from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+
+    messages = [
+        m
+        for m in read_messages(recording)
+        if m[1].startswith(REPLAYED) or m[1].endswith("/applied_cmd_vel")
+    ]
+    has_ticks = any(topic == "/et/tick" for _, topic, _, _ in messages)
+    lockstep = lockstep and has_ticks
+    graph = Graph(
+        GraphOptions(
+            task=task, policy=policy, log_dir=log_dir or str(ROOT / "runs" / "replay" / "logs")
+        )
+    )
+    from et_core.config import load_task_config
+
+    graph.config = load_task_config(task)
+    graph.num_agents = n = graph.config.num_agents
+    common = ["--ros-args", "-p", f"task:={task}"]
+    server_args = [] if has_ticks else ["-p", "snapshot_trigger:=timer"]
+    graph._start("server", [executable("et_server", "server_node"), *common, *server_args])
+    for i in range(n):
+        graph._start(
+            f"agent_{i}",
+            [
+                executable("et_agent", "agent_node"),
+                *common,
+                "-p",
+                f"agent_index:={i}",
+                "-p",
+                f"policy:={Path(policy).resolve()}",
+                "-p",
+                "dry_run:=true",
+                "-r",
+                f"__node:=et_agent_{i}",
+            ],
+        )
+    graph._init_ros()
+    reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    decisions: dict[tuple[int, int, int], np.ndarray] = {}
+    graph.node.create_subscription(
+        AgentStep,
+        "/et/agent_steps",
+        lambda m: decisions.setdefault((m.episode, m.step, m.agent), np.asarray(m.control)),
+        reliable,
+    )
+    publishers = {}
+    try:
+        deadline = time.monotonic() + 60
+        while not (
+            graph.server_reset.service_is_ready()
+            and graph.node.count_subscribers("/et/broadcast") >= n + 0
+        ):
+            if time.monotonic() > deadline or graph.failed_processes():
+                raise RuntimeError(f"replay graph not ready: {graph.failed_processes()}")
+            graph.spin_for(0.1)
+        for _, topic, type_name, _ in messages:
+            if topic not in publishers:
+                qos = qos_profile_sensor_data if topic.startswith("/vrpn_mocap/") else reliable
+                publishers[topic] = graph.node.create_publisher(
+                    message_class(type_name), topic, qos
+                )
+        graph.spin_for(1.5)  # let the new publishers match
+        from et_interfaces.msg import StepTick
+        from rclpy.serialization import deserialize_message
+
+        start_wall, start_log = time.monotonic(), messages[0][0] if messages else 0
+        reset_episodes: set[int] = set()
+        for log_time, topic, _, data in messages:
+            due = start_wall + (log_time - start_log) * 1e-9 / speed
+            if lockstep and time.monotonic() > due:
+                start_wall += time.monotonic() - due  # a lockstep wait delays what follows
+                due = time.monotonic()
+            while time.monotonic() < due:
+                graph.rclpy.spin_once(graph.node, timeout_sec=max(0.0, due - time.monotonic()))
+            if topic == "/et/tick":
+                tick = deserialize_message(data, StepTick)
+                if lockstep and tick.step > 0:
+                    # As in the recorded lockstep run: step k is released once every agent
+                    # decided step k-1 (bounded wait), so slow agents do not skip steps.
+                    wait_until = time.monotonic() + 2.0
+                    while time.monotonic() < wait_until and not all(
+                        (tick.episode, tick.step - 1, i) in decisions for i in range(n)
+                    ):
+                        graph.rclpy.spin_once(graph.node, timeout_sec=0.01)
+                if tick.episode not in reset_episodes:  # once per episode (ticks are re-sent)
+                    reset_episodes.add(tick.episode)
+                    graph._call(
+                        graph.server_reset, ResetEpisode.Request(seed=0, episode=tick.episode)
+                    )
+            publishers[topic].publish(data)  # the recorded CDR bytes, as they were sent
+        graph.spin_for(1.0)
+    finally:
+        graph.stop()
+    recorded = recorded_decisions(recording)
+    diffs = [np.abs(decisions[k] - u).max() for k, u in recorded.items() if k in decisions]
+    return Comparison(
+        steps_compared=len(diffs),
+        max_abs_difference=float(max(diffs)) if diffs else float("nan"),
+        median_abs_difference=float(np.median(diffs)) if diffs else float("nan"),
+        missing=sum(1 for k in recorded if k not in decisions),
+        identical_fraction=float(np.mean([d < 1e-6 for d in diffs])) if diffs else 0.0,
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("recording")
+    parser.add_argument("--policy", default=str(ROOT / "policies" / "pushing-event"))
+    parser.add_argument("--speed", type=float, default=1.0)
+    parser.add_argument("--task", default="pushing")
+    parser.add_argument(
+        "--timed",
+        action="store_true",
+        help="keep the recorded timing even if an agent falls behind",
+    )
+    args = parser.parse_args(argv)
+    result = replay(
+        args.recording, args.policy, args.speed, task=args.task, lockstep=not args.timed
+    )
+    print(
+        f"compared {result.steps_compared} recorded decisions "
+        f"({result.missing} not reproduced): |du| max {result.max_abs_difference:.2e}, "
+        f"median {result.median_abs_difference:.2e}"
+    )
+    return 0 if result.steps_compared else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
