@@ -198,7 +198,8 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"compared {result.steps_compared} recorded decisions "
         f"({result.missing} not reproduced): |du| max {result.max_abs_difference:.2e}, "
-        f"median {result.median_abs_difference:.2e}"
+        f"median {result.median_abs_difference:.2e}, identical "
+        f"{100 * result.identical_fraction:.1f}%"
     )
     return 0 if result.steps_compared else 1
 
