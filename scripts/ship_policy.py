@@ -33,6 +33,13 @@ def main() -> int:
     parser.add_argument("name")
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--final", action="store_true", help="ship the final, not the best")
+    parser.add_argument(
+        "--seed-runs",
+        nargs="*",
+        default=[],
+        help="further training seeds' run dirs: evaluated into seeds.json, "
+        "their logs copied as log-s<seed>.csv",
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
     run = Path(args.run_dir)
@@ -53,6 +60,37 @@ def main() -> int:
     metadata["regression"] = dataclasses.asdict(regression)
     metadata["shipped_from"] = str(source)
     (target / "policy.json").write_text(json.dumps(metadata, indent=2) + "\n")
+    seeds = []
+    for seed_run in [run, *map(Path, args.seed_runs)]:
+        chosen = seed_run / "policy"
+        if not args.final and (seed_run / "policy-best" / "policy.json").exists():
+            chosen = seed_run / "policy-best"
+        seed_policy = load_policy(chosen, config)
+        seed = seed_policy.metadata["seed"]
+        result = (
+            full
+            if seed_run == run
+            else evaluate(seed_policy, config, seed_policy.comm_mode, args.episodes)
+        )
+        seeds.append(
+            {
+                "seed": seed,
+                "success_rate": result.success_rate,
+                "mean_performance": result.mean_performance,
+                "mean_comm_cost": result.mean_comm_cost,
+                "episodes": args.episodes,
+                "env_steps": seed_policy.metadata["env_steps"],
+            }
+        )
+        if seed_run != run:
+            shutil.copy2(seed_run / "log.csv", target / f"log-s{seed}.csv")
+    if len(seeds) > 1:
+        (target / "seeds.json").write_text(json.dumps(seeds, indent=2) + "\n")
+        for row in seeds:
+            print(
+                f"  seed {row['seed']}: success {row['success_rate']:.3f}, "
+                f"E {row['mean_performance']:.2f}, C {row['mean_comm_cost']:.1f}"
+            )
     lo, hi = full.success_ci95
     print(
         f"{args.name}: success {full.success_rate:.3f} [{lo:.3f}, {hi:.3f}], "
