@@ -75,7 +75,12 @@ def main() -> int:
     for batch in batches:
         steps = 200 if batch <= 64 else 40
         eager = time_pushing(batch, False, steps, args.repeats)
-        compiled = None if args.no_compile else time_pushing(batch, True, steps, args.repeats)
+        # Compilation (~1 min per batch size) only pays at large B.
+        compiled = (
+            None
+            if args.no_compile or batch < 1024
+            else time_pushing(batch, True, steps, args.repeats)
+        )
         results[batch] = (eager, compiled)
         compiled_text = f"{compiled:,.0f}" if compiled else "-"
         print(f"| {batch} | {eager:,.0f} | {compiled_text} |", flush=True)
