@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
-from et_core.config import _build, load_task_config
+from et_core.config import build_dataclass, load_task_config
 from run_graph import ROOT, Graph, GraphOptions, executable
 
 
@@ -77,7 +77,7 @@ def load_rig(path: str | Path) -> RigConfig:
     data = yaml.safe_load(Path(path).read_text())
     if isinstance(data, dict) and "robots" in data:
         data = dict(data, robots=[dict(r) for r in data["robots"]])
-    rig = _build(RigConfig, data)
+    rig = build_dataclass(RigConfig, data)
     if rig.discovery not in ("localhost", "subnet"):
         raise ValueError(f"discovery must be localhost or subnet, got {rig.discovery!r}")
     for robot in rig.robots:

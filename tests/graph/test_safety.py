@@ -66,3 +66,23 @@ def test_nothing_received_yet_means_stop():
 def test_non_finite_command_is_zeroed():
     layer = live_layer()
     assert layer.filter(10.1, np.array([np.nan, 0.0]))[0].tolist() == [0.0, 0.0]
+
+
+def test_rig_file_loads_and_rejects_unknown_keys(tmp_path):
+    import sys
+    from pathlib import Path
+
+    import yaml
+    from et_core.config import ConfigError
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts"))
+    from run_robots import load_rig
+
+    example = Path(__file__).resolve().parents[2] / "docs" / "rig.example.yaml"
+    rig = load_rig(example)
+    assert len(rig.robots) == 3 and rig.discovery == "localhost" and rig.dry_run
+    data = yaml.safe_load(example.read_text())
+    data["robots"][1]["pose_topik"] = "/x"
+    (tmp_path / "bad.yaml").write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match=r"robots\[1\]\.pose_topik: unknown key"):
+        load_rig(tmp_path / "bad.yaml")

@@ -391,6 +391,12 @@ def _build(cls: type[T], data: Any, prefix: str = "") -> T:
     return cls(**kwargs)
 
 
+def build_dataclass(cls: type[T], data: Any) -> T:
+    """Build any config dataclass from a mapping with the same strict rules (unknown and
+    missing keys, wrong types are errors that name the key); e.g. the robot rig file."""
+    return _build(cls, data)
+
+
 def config_from_dict(data: Mapping[str, Any]) -> TaskConfig:
     """Build and validate a task config from a plain mapping (e.g. parsed YAML)."""
     _require(isinstance(data, Mapping), "<root>", "config must be a mapping")
@@ -466,6 +472,7 @@ __all__ = [
     "TaskConfig",
     "TransportConfig",
     "apply_overrides",
+    "build_dataclass",
     "config_from_dict",
     "config_to_dict",
     "load_task_config",
