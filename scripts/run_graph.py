@@ -370,6 +370,19 @@ class Graph:
         self.team_reports[episode] = reports
         return reports[0]
 
+    def set_goal(self, x_m: float, y_m: float) -> None:
+        """Move the goal for the following episodes (simulator and every team's server)."""
+        from et_interfaces.srv import SetGoal
+
+        clients = [self.node.create_client(SetGoal, "/et/sim/set_goal")] + [
+            self.node.create_client(SetGoal, f"{self.team_namespace(t)}/et/server/set_goal")
+            for t in range(self.options.teams)
+        ]
+        for client in clients:
+            answer = self._call(client, SetGoal.Request(x_m=x_m, y_m=y_m))
+            if not answer.success:
+                raise RuntimeError(f"{client.srv_name}: {answer.message}")
+
     def kill(self, name: str, sig: int = signal.SIGKILL) -> None:
         """Kill one node (for failure tests); it is then not counted as a failure."""
         self.expected_exit.add(name)
@@ -478,6 +491,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default=str(ROOT / "runs" / "graph"))
     parser.add_argument("--no-record", action="store_true")
     parser.add_argument("--teams", type=int, default=1, help="teams of N robots in one world")
+    parser.add_argument(
+        "--goal",
+        type=float,
+        nargs=2,
+        default=None,
+        metavar=("X", "Y"),
+        help="goal [m] instead of the task's (the policy was trained for that)",
+    )
     parser.add_argument("--agents-per-process", type=int, default=1)
     args = parser.parse_args(argv)
 
@@ -513,6 +534,8 @@ def main(argv: list[str] | None = None) -> int:
         graph.start()
         print(f"run_graph: domain {graph.domain_id}, loopback only; waiting for the graph ...")
         graph.wait_ready()
+        if args.goal:
+            graph.set_goal(*args.goal)
         for k in range(args.episodes):
             report = graph.run_episode(k, args.seed_base + k)
             reports.append(report)

@@ -148,3 +148,67 @@ def test_replay_reproduces_the_recorded_decisions(graph, tiny_pushing_policy, tm
     # Same data, same policy: the same commands, except where a field answer missed its
     # 50 ms budget in one of the two runs (a loaded machine).
     assert result.identical_fraction >= 0.95
+
+
+def test_bad_input_is_rejected_and_the_graph_goes_on(graph, tiny_pushing_policy):
+    """Malformed requests and a NaN pose over DDS: clear rejections, nodes alive, recorded."""
+    from et_interfaces.srv import RequestFields
+    from geometry_msgs.msg import PoseStamped
+
+    graph.wait_ready()
+    client = graph.node.create_client(RequestFields, "/et/request_fields")
+    graph.run_episode(0, SEED)  # a snapshot exists from now on
+    bad = [
+        (
+            RequestFields.Request(
+                requester=9, step=150, agent_mask=[True] * 3, field_mask=[True] * 6
+            ),
+            "unknown requester id 9",
+        ),
+        (
+            RequestFields.Request(
+                requester=0, step=149, agent_mask=[True] * 2, field_mask=[True] * 6
+            ),
+            "agent_mask has length 2, expected N = 3",
+        ),
+        (
+            RequestFields.Request(
+                requester=0, step=7, agent_mask=[True] * 3, field_mask=[True] * 6
+            ),
+            "request for step 7",
+        ),
+    ]
+    for request, message in bad:
+        answer = graph._call(client, request)
+        assert not answer.accepted and message in answer.error
+        assert list(answer.values) == [-1.0] * 24  # nothing delivered
+    nan_pose = PoseStamped()
+    nan_pose.header.frame_id = "world"
+    nan_pose.pose.position.x = float("nan")
+    publisher = graph.node.create_publisher(PoseStamped, "/vrpn_mocap/robot_1/pose", 10)
+    for _ in range(5):
+        publisher.publish(nan_pose)
+        graph.spin_for(0.1)
+    graph.set_goal(2.0, 0.5)  # the goal service of simulator and server
+    report = graph.run_episode(1, SEED + 1)  # the graph still runs a whole episode
+    codes = graph.stop()
+    assert all(code == 0 for code in codes.values()), codes
+    assert report.lost_agents == [] and report.comm_cost == report.fields_returned
+    recording = read_recording(graph.options.record)
+    assert recording["tick_steps"][-1] == (1, 150)
+    server_log = graph.logs["server"].read_text()
+    assert "non-finite pose" in server_log and "unknown requester id 9" in server_log
+    from mcap_ros2.reader import read_ros2_messages
+
+    nan_recorded = sum(
+        1
+        for item in read_ros2_messages(graph.options.record, topics=["/vrpn_mocap/robot_1/pose"])
+        if item.ros_msg.pose.position.x != item.ros_msg.pose.position.x
+    )
+    assert nan_recorded >= 1  # the bad message itself is in the recording
+    rejected = [
+        item.ros_msg
+        for item in read_ros2_messages(graph.options.record, topics=["/et/comm_events"])
+        if not item.ros_msg.accepted
+    ]
+    assert len(rejected) >= 3

@@ -193,3 +193,18 @@ def test_simulation_failure_and_mocap_grid(pushing):
     assert sim.applied_inputs(np.full((3, 2), 9.0))[1].tolist() == [0.2, 0.5]  # clamped
     stamps = mocap_stamps(10.0, 10.05, 120.0, 10.0)
     assert len(stamps) == 6 and stamps[-1] == pytest.approx(10.05)
+
+
+def test_goal_can_be_moved(pushing):
+    world = PushingWorld(pushing)
+    world.reset(0)
+    assert world.distance_to_goal() == pytest.approx(2.5)
+    world.goal_m = (0.0, 1.0)
+    assert world.distance_to_goal() == pytest.approx(1.0)
+    server = ObservationServer(pushing, BODIES)
+    for name in BODIES:
+        server.on_pose(name, 0.0, 0.0, 0.0, 0.0)
+    before = server.freeze(0, 0.0).broadcast[6:8]
+    server.builder.set_goal(0.0, 1.0)
+    after = server.freeze(0, 0.0).broadcast[6:8]
+    assert before.tolist() == pytest.approx([2.5, 0.0]) and after.tolist() == pytest.approx([0, 1])

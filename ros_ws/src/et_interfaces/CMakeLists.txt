@@ -16,6 +16,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/StepTick.msg"
   "srv/RequestFields.srv"
   "srv/ResetEpisode.srv"
+  "srv/SetGoal.srv"
   DEPENDENCIES builtin_interfaces std_msgs
 )
 

@@ -51,6 +51,10 @@ class SnapshotBuilder:
         self.layout: FieldLayout = self._env.field_layout
         self.broadcast_labels = self._env.broadcast_labels
 
+    def set_goal(self, x_m: float, y_m: float) -> None:
+        """Use goal (x, y) [m] instead of the task's in the broadcast's x*^B."""
+        self._env._goal_world = torch.tensor([x_m, y_m], dtype=torch.float64)
+
     def build(self, world: WorldEstimate) -> tuple[np.ndarray, np.ndarray]:
         """Returns ``b (len(broadcast_labels),)`` and ``fields (N, D)``."""
 

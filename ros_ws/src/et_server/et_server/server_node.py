@@ -10,11 +10,13 @@ published on ``/et/comm_cost``; every request is logged on ``/et/comm_events``.
 
 from __future__ import annotations
 
+import math
+
 import rclpy
 from et_core.config import load_task_config
 from et_core.mocap import yaw_from_quaternion
 from et_interfaces.msg import CommCost, CommEvent, PayloadBroadcast, StepTick
-from et_interfaces.srv import RequestFields, ResetEpisode
+from et_interfaces.srv import RequestFields, ResetEpisode, SetGoal
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
@@ -96,6 +98,7 @@ class ServerNode(Node):
         self.event_pub = self.create_publisher(CommEvent, "et/comm_events", RELIABLE)
         self.create_service(RequestFields, "et/request_fields", self.on_request)
         self.create_service(ResetEpisode, "et/server/reset", self.on_reset)
+        self.create_service(SetGoal, "et/server/set_goal", self.on_set_goal)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.pending: StepTick | None = None
         self.pending_since = 0.0
@@ -131,6 +134,15 @@ class ServerNode(Node):
         self.pending = None
         self.current = None
         response.success, response.message = True, f"server reset for episode {request.episode}"
+        return response
+
+    def on_set_goal(self, request: SetGoal.Request, response: SetGoal.Response):
+        goal = (float(request.x_m), float(request.y_m))
+        if not all(math.isfinite(v) for v in goal):
+            response.success, response.message = False, f"goal must be finite, got {goal}"
+            return response
+        self.logic.builder.set_goal(*goal)
+        response.success, response.message = True, f"goal set to {goal} m"
         return response
 
     def on_pose(self, body: str, msg: PoseStamped) -> None:

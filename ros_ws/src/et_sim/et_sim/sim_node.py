@@ -23,7 +23,7 @@ from builtin_interfaces.msg import Time
 from et_core.config import load_task_config
 from et_core.mocap import quaternion_from_yaw
 from et_interfaces.msg import AgentStep, EpisodeResult, StepTick
-from et_interfaces.srv import ResetEpisode
+from et_interfaces.srv import ResetEpisode, SetGoal
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
@@ -163,6 +163,7 @@ class SimNode(Node):
         self.sim = self.teams[0].sim  # the clock of every team
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
         self.create_service(ResetEpisode, "/et/sim/reset", self.on_reset)
+        self.create_service(SetGoal, "/et/sim/set_goal", self.on_set_goal)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.waiting_since: float | None = None
         self.last_sent_s = 0.0
@@ -277,6 +278,17 @@ class SimNode(Node):
         response.message = (
             f"episode {request.episode} (seed {request.seed}) starts at t = {start:.2f} s"
         )
+        self.get_logger().info(response.message)
+        return response
+
+    def on_set_goal(self, request: SetGoal.Request, response: SetGoal.Response):
+        goal = (float(request.x_m), float(request.y_m))
+        if not all(math.isfinite(v) for v in goal):
+            response.success, response.message = False, f"goal must be finite, got {goal}"
+            return response
+        for team in self.teams:
+            team.sim.world.goal_m = goal  # in the team's frame
+        response.success, response.message = True, f"goal set to {goal} m"
         self.get_logger().info(response.message)
         return response
 

@@ -57,6 +57,8 @@ class PushingWorld:
         self.dt = config.timing.dynamics_dt_s
         self.time_s = 0.0
         self.applied_input = np.zeros((config.robots.count, 2))
+        self.goal_m: tuple[float, float] = tuple(config.episode.goal_m)
+        """The payload's goal [m]; the task's unless set otherwise."""
 
     # ---- construction ---------------------------------------------------------------------
     def reset(self, seed: int) -> None:
@@ -217,5 +219,5 @@ class PushingWorld:
         )
 
     def distance_to_goal(self) -> float:
-        goal = self.config.episode.goal_m
+        goal = self.goal_m
         return math.hypot(goal[0] - self.payload.position.x, goal[1] - self.payload.position.y)
