@@ -32,7 +32,10 @@ class Parity:
     graph_mean_c: float
     offline_mean_c: float
     cost_equals_fields_returned: bool
-    same_cost_every_episode: bool
+    same_cost_share: float
+    """Share of episodes with exactly the offline (float64) C."""
+    offline32_success: float
+    offline32_mean_e: float
 
 
 def measure(
@@ -45,7 +48,13 @@ def measure(
     seeds = [seed_base + k for k in range(episodes)]
     config = load_task_config("pushing")
     policy = load_policy(policy_dir, config)
-    offline = run_episodes(make_env(config, episodes, comm_mode=policy.comm_mode), policy, seeds)
+    # The graph integrates in float64 (pymunk); compare with the batched simulator in float64
+    # too, and report the float32 evaluation (what et_core.evaluate runs) beside it: the
+    # thresholds c, d > 0 make event-triggered episodes sensitive to rounding.
+    offline = run_episodes(
+        make_env(config, episodes, comm_mode=policy.comm_mode, dtype=torch.float64), policy, seeds
+    )
+    offline32 = run_episodes(make_env(config, episodes, comm_mode=policy.comm_mode), policy, seeds)
     graph = Graph(
         GraphOptions(
             policy=policy_dir,
@@ -73,7 +82,9 @@ def measure(
         graph_mean_c=c_graph.double().mean().item(),
         offline_mean_c=offline.comm_cost.double().mean().item(),
         cost_equals_fields_returned=all(r.comm_cost == r.fields_returned for r in reports),
-        same_cost_every_episode=bool((c_graph == offline.comm_cost).all()),
+        same_cost_share=(c_graph == offline.comm_cost).double().mean().item(),
+        offline32_success=offline32.success.float().mean().item(),
+        offline32_mean_e=offline32.performance.double().mean().item(),
     )
 
 
@@ -84,14 +95,20 @@ def main() -> int:
     parser.add_argument("--mocap-rate", type=float, default=40.0)
     args = parser.parse_args()
     p = measure(args.policy, args.episodes, args.mocap_rate)
-    print(f"| {p.episodes} episodes | graph (lockstep, {args.mocap_rate:.0f} Hz mocap) | offline |")
-    print("|---|---:|---:|")
-    print(f"| success | {p.graph_success:.2f} | {p.offline_success:.2f} |")
-    print(f"| mean E | {p.graph_mean_e:.3f} | {p.offline_mean_e:.3f} |")
-    print(f"| mean C | {p.graph_mean_c:.1f} | {p.offline_mean_c:.1f} |")
     print(
-        f"\nmax per-episode |dE| {p.max_abs_e_diff:.2e}; server cost == fields returned: "
-        f"{p.cost_equals_fields_returned}; same C every episode: {p.same_cost_every_episode}"
+        f"| {p.episodes} episodes | graph (lockstep, {args.mocap_rate:.0f} Hz mocap) "
+        "| batched sim, float64 | batched sim, float32 (et_core.evaluate) |"
+    )
+    print("|---|---:|---:|---:|")
+    print(
+        f"| success | {p.graph_success:.2f} | {p.offline_success:.2f} | {p.offline32_success:.2f} |"
+    )
+    print(f"| mean E | {p.graph_mean_e:.3f} | {p.offline_mean_e:.3f} | {p.offline32_mean_e:.3f} |")
+    print(f"| mean C | {p.graph_mean_c:.1f} | {p.offline_mean_c:.1f} | - |")
+    print(
+        f"\nvs float64: max per-episode |dE| {p.max_abs_e_diff:.2e}, same C in "
+        f"{100 * p.same_cost_share:.0f}% of episodes; server cost == fields returned: "
+        f"{p.cost_equals_fields_returned}"
     )
     return 0
 
