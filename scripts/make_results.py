@@ -447,6 +447,16 @@ def main(argv: list[str] | None = None) -> int:
             ]
         )
     lines += table(["policy", "status", "seed", "episodes", "training time", "commit"], rows)
+    lines += [
+        "",
+        (
+            "Training time is the trainer's own wall time on this 2-core CPU machine, shared by up "
+            "to five trainings at once (so about half a core each): a small fraction of the "
+            "paper's 2e5 episodes per policy. Shipped weights are the trainer's best on its "
+            "validation seeds (1.5e9 + k; `policy-best/`), except transport, where every seed "
+            "ships its final weights. The evaluations below use yet other seeds."
+        ),
+    ]
     if missing:
         lines += [
             "Missing (skipped, no `policy.json` + `actor.pt`): "
@@ -632,9 +642,8 @@ def main(argv: list[str] | None = None) -> int:
         "bash scripts/bootstrap.sh && source scripts/env.sh",
         "# train one policy (writes runs/<name>-s<seed>/: log.csv, checkpoint.pt, policy/)",
         "bash scripts/train_policies.sh pushing-event 0",
-        "# ship it: the policy files plus its training log",
-        "mkdir -p policies/pushing-event",
-        "cp runs/pushing-event-s0/policy/* runs/pushing-event-s0/log.csv policies/pushing-event/",
+        "# ship it: the best-validated weights (policy-best/), its log, its evaluation",
+        "python scripts/ship_policy.py runs/pushing-event-s0 pushing-event",
         "# evaluate and regenerate this page",
         "python -m et_core.evaluate "
         + " ".join(f"policies/{n}" for n in NAMES)
