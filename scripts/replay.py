@@ -139,8 +139,18 @@ def replay(
                 )
         graph.spin_for(1.5)  # let the new publishers match
         from et_interfaces.msg import StepTick
+        from geometry_msgs.msg import PoseStamped
         from rclpy.serialization import deserialize_message
 
+        # An episode's server reset must precede its first poses (the orchestrator reset the
+        # server before the simulator placed the bodies): find each episode's start stamp.
+        starts = {}
+        for _, topic, _, data in messages:
+            if topic == "/et/tick":
+                tick = deserialize_message(data, StepTick)
+                if tick.step == 0:
+                    stamp = tick.header.stamp.sec * 10**9 + tick.header.stamp.nanosec
+                    starts.setdefault(stamp, tick.episode)
         start_wall, start_log = time.monotonic(), messages[0][0] if messages else 0
         reset_episodes: set[int] = set()
         for log_time, topic, _, data in messages:
@@ -160,11 +170,12 @@ def replay(
                         (tick.episode, tick.step - 1, i) in decisions for i in range(n)
                     ):
                         graph.rclpy.spin_once(graph.node, timeout_sec=0.01)
-                if tick.episode not in reset_episodes:  # once per episode (ticks are re-sent)
-                    reset_episodes.add(tick.episode)
-                    graph._call(
-                        graph.server_reset, ResetEpisode.Request(seed=0, episode=tick.episode)
-                    )
+            elif topic.startswith("/vrpn_mocap/") and starts:
+                pose = deserialize_message(data, PoseStamped)
+                episode = starts.get(pose.header.stamp.sec * 10**9 + pose.header.stamp.nanosec)
+                if episode is not None and episode not in reset_episodes:
+                    reset_episodes.add(episode)
+                    graph._call(graph.server_reset, ResetEpisode.Request(seed=0, episode=episode))
             publishers[topic].publish(data)  # the recorded CDR bytes, as they were sent
         graph.spin_for(1.0)
     finally:

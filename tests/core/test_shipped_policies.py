@@ -50,5 +50,11 @@ def test_shipped_policy_reproduces_its_recorded_results(directory):
 
 def test_the_main_policies_are_shipped():
     names = {p.name for p in SHIPPED}
-    assert {"transport-event", "transport-high", "pushing-event", "pushing-high", "pushing-low",
-            "pushing-none"} <= names
+    assert {
+        "transport-event",
+        "transport-high",
+        "pushing-event",
+        "pushing-high",
+        "pushing-low",
+        "pushing-none",
+    } <= names

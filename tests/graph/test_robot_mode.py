@@ -36,22 +36,27 @@ def rig_config(**changes) -> RigConfig:
     return RigConfig(**base)
 
 
-def healthy_seed() -> int:
-    """An episode the policy solves offline when no robot fails: the rig has healthy robots."""
-    config = load_task_config("pushing", {"failure.enabled": False})
-    policy = load_policy(POLICY, load_task_config("pushing"))
+# The success run uses the high-rate policy: a fixed schedule does not flip on rounding-level
+# differences the way learned thresholds c, d > 0 can (see docs/graph.md, parity).
+SUCCESS_POLICY = POLICY.parent / "pushing-high"
+
+
+def solved_seed(policy_dir: Path) -> int:
+    """An episode the policy solves offline with margin (final distance <= 0.1 m)."""
+    config = load_task_config("pushing")
+    policy = load_policy(policy_dir, load_task_config("pushing"))
     seeds = list(range(EVAL_SEED_BASE, EVAL_SEED_BASE + 20))
     batch = run_episodes(make_env(config, 20, comm_mode=policy.comm_mode), policy, seeds)
-    for seed, ok in zip(seeds, batch.success.tolist()):
-        if ok:
+    for seed, distance in zip(seeds, batch.final_distance.tolist()):
+        if distance <= 0.1:
             return seed
-    pytest.fail("the shipped policy solves none of 20 healthy episodes offline")
+    pytest.fail("the shipped policy solves none of 20 episodes offline with margin")
 
 
 class Rig:
     """A robot-mode run with its stand-in rig and a console subscribing to commands."""
 
-    def __init__(self, tmp_path: Path, seed: int, **changes) -> None:
+    def __init__(self, tmp_path: Path, seed: int, failure: str = "disabled", **changes) -> None:
         from geometry_msgs.msg import PoseStamped, Twist
         from rclpy.qos import (
             DurabilityPolicy,
@@ -74,7 +79,7 @@ class Rig:
                 "-p",
                 "publish_clock:=false",
                 "-p",
-                "failure:=disabled",
+                f"failure:={failure}",
             ],
         )
         from et_interfaces.srv import ResetEpisode
@@ -106,6 +111,7 @@ class Rig:
         deadline = time.monotonic() + 30
         while not client.service_is_ready() and time.monotonic() < deadline:
             g.spin_for(0.1)
+        self.seed, self.sim_reset = seed, client
         g._call(client, ResetEpisode.Request(seed=seed, episode=0))  # place the objects
 
     def _heartbeat(self) -> None:
@@ -119,6 +125,9 @@ class Rig:
 
         launch_nodes(self.run)
         wait_agents(self.run)
+        # Restart the rig's episode as the robot-mode episode starts, so that robot 1's failure
+        # (when enabled) comes 5 s into it, as in training.
+        self.graph._call(self.sim_reset, ResetEpisode.Request(seed=self.seed, episode=0))
         self.graph._call(self.graph.server_reset, ResetEpisode.Request(seed=0, episode=0))
 
     def commands_since(self, t: float) -> list[float]:
@@ -142,7 +151,8 @@ def test_preflight_refuses_a_wrong_team_and_a_missing_body(tmp_path):
 
 
 def test_robot_mode_drives_the_stand_in_rig_to_success(tmp_path):
-    rig = Rig(tmp_path, healthy_seed())
+    # The rig reproduces the paper's experiment: robot 1 stops 5 s into the episode.
+    rig = Rig(tmp_path, solved_seed(SUCCESS_POLICY), failure="config", policy=str(SUCCESS_POLICY))
     try:
         assert preflight(rig.graph, rig.rig) == []
         rig.go()

@@ -172,6 +172,8 @@ class ServerNode(Node):
             self.try_freeze()
 
     def on_tick(self, msg: StepTick) -> None:
+        if self.trigger == "timer":
+            return  # this server keeps its own clock; a simulator's ticks are not its steps
         if msg.done or msg.episode != self.logic.episode:
             return
         snap = self.logic.snapshot
