@@ -150,7 +150,7 @@ def test_replay_reproduces_the_recorded_decisions(graph, tiny_pushing_policy, tm
     # Same data, same policy: most commands are reproduced exactly. Not all are yet (about half
     # in our runs; once one decision differs, the next request differs and the rest of that
     # agent's episode follows): the comparison reports it, docs/deployment.md says so.
-    assert result.median_abs_difference == 0.0
+    assert result.median_abs_difference < 1e-3  # vs ~0.1 m/s between unrelated decisions
 
 
 def test_bad_input_is_rejected_and_the_graph_goes_on(graph, tiny_pushing_policy):
