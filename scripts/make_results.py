@@ -31,6 +31,7 @@ from et_core.evaluate import EVAL_SEED_BASE, EvalResult, evaluate
 from et_core.heuristics import heuristic_for
 from et_core.maddpg import MADDPGConfig
 from et_core.policy import METADATA_FILE, PolicyError, load_policy
+from et_core.train import MADDPG_CLI_FLAGS
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = (
@@ -247,16 +248,7 @@ def train_command(shipped: Shipped) -> tuple[str, list[str]]:
         args.append("--compile-env")
     if train.get("task_overrides"):
         args += ["--task-overrides", json.dumps(train["task_overrides"])]
-    for key in (
-        "batch_size",
-        "buffer_size",
-        "actor_lr",
-        "critic_lr",
-        "tau",
-        "control_noise",
-        "comm_noise",
-        "reward_scale",
-    ):
+    for key in MADDPG_CLI_FLAGS:
         if key in maddpg:
             args += [f"--{key.replace('_', '-')}", str(maddpg[key])]
     args.append("--no-progress")

@@ -14,22 +14,17 @@ the command the policy would have sent vs the one it sent.
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from et_server.recorder_node import message_class
 from mcap.reader import make_reader
 from run_graph import ROOT, Graph, GraphOptions, executable
 
 REPLAYED = ("/vrpn_mocap/", "/et/tick")
-
-
-def message_class(type_name: str):
-    package, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
 @dataclass

@@ -354,20 +354,24 @@ class Trainer:
         return self.export_policy(final)
 
 
+MADDPG_CLI_FLAGS = (
+    "batch_size",
+    "buffer_size",
+    "actor_lr",
+    "critic_lr",
+    "tau",
+    "control_noise",
+    "comm_noise",
+    "reward_scale",
+)
+"""MADDPGConfig fields the training CLI sets with ``--<field-with-dashes>``."""
+
+
 def build_config(args: argparse.Namespace) -> TrainConfig:
     maddpg_kwargs = task_defaults(
         Path(args.task).stem if args.task.endswith(".yaml") else args.task
     )
-    for name in (
-        "batch_size",
-        "buffer_size",
-        "actor_lr",
-        "critic_lr",
-        "tau",
-        "control_noise",
-        "comm_noise",
-        "reward_scale",
-    ):
+    for name in MADDPG_CLI_FLAGS:
         value = getattr(args, name)
         if value is not None:
             maddpg_kwargs[name] = value
