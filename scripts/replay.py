@@ -38,6 +38,15 @@ class Comparison:
     identical_fraction: float
     """Share of compared decisions within 1e-6 of the recorded command (a field answer that
     missed its time budget in one run but not the other changes a decision)."""
+    broadcasts_compared: int = 0
+    """Recorded ``/et/broadcast`` snapshots the replayed server also froze."""
+    broadcast_max_abs_difference: float = float("nan")
+    """Largest |b_replayed - b_recorded| over all compared snapshots: 0 when the replayed
+    server froze exactly the recorded world estimate."""
+    first_broadcast_difference: tuple[int, int] | None = None
+    """``(episode, step)`` of the first snapshot that differs by more than 1e-9, if any."""
+    missing_keys: tuple[tuple[int, int, int], ...] = ()
+    """``(episode, step, agent)`` of the decisions counted in ``missing`` (first 10)."""
 
 
 def read_messages(path: str | Path):
@@ -48,6 +57,14 @@ def read_messages(path: str | Path):
             yield message.log_time, channel.topic, schema.name, message.data
 
 
+def header_stamp_ns(type_name: str, data: bytes) -> int:
+    """The ``header.stamp`` of a recorded message with a header, in ns."""
+    from rclpy.serialization import deserialize_message
+
+    stamp = deserialize_message(data, message_class(type_name)).header.stamp
+    return stamp.sec * 10**9 + stamp.nanosec
+
+
 def recorded_decisions(path: str | Path) -> dict[tuple[int, int, int], np.ndarray]:
     from mcap_ros2.reader import read_ros2_messages
 
@@ -55,6 +72,16 @@ def recorded_decisions(path: str | Path) -> dict[tuple[int, int, int], np.ndarra
     for item in read_ros2_messages(str(path), topics=["/et/agent_steps"]):
         m = item.ros_msg
         out.setdefault((m.episode, m.step, m.agent), np.asarray(m.control, dtype=float))
+    return out
+
+
+def recorded_broadcasts(path: str | Path) -> dict[tuple[int, int], np.ndarray]:
+    from mcap_ros2.reader import read_ros2_messages
+
+    out = {}
+    for item in read_ros2_messages(str(path), topics=["/et/broadcast"]):
+        m = item.ros_msg
+        out.setdefault((m.episode, m.step), np.asarray(m.values, dtype=float))
     return out
 
 
@@ -68,7 +95,7 @@ def replay(
 ) -> Comparison:
     """Replay ``recording``; with ``lockstep`` (recordings with ticks), a step is released only
     once every agent has decided the previous one, otherwise messages keep their timing."""
-    from et_interfaces.msg import AgentStep
+    from et_interfaces.msg import AgentStep, PayloadBroadcast
     from et_interfaces.srv import ResetEpisode
     from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
@@ -109,6 +136,7 @@ def replay(
         )
     graph._init_ros()
     reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    mocap = QoSProfile(depth=100, reliability=qos_profile_sensor_data.reliability)
     decisions: dict[tuple[int, int, int], np.ndarray] = {}
     graph.node.create_subscription(
         AgentStep,
@@ -116,6 +144,14 @@ def replay(
         lambda m: decisions.setdefault((m.episode, m.step, m.agent), np.asarray(m.control)),
         reliable,
     )
+    broadcasts: dict[tuple[int, int], np.ndarray] = {}
+    graph.node.create_subscription(
+        PayloadBroadcast,
+        "/et/broadcast",
+        lambda m: broadcasts.setdefault((m.episode, m.step), np.asarray(m.values)),
+        reliable,
+    )
+    recorded = recorded_decisions(recording)
     publishers = {}
     try:
         deadline = time.monotonic() + 60
@@ -128,7 +164,8 @@ def replay(
             graph.spin_for(0.1)
         for _, topic, type_name, _ in messages:
             if topic not in publishers:
-                qos = qos_profile_sensor_data if topic.startswith("/vrpn_mocap/") else reliable
+                # Poses as the simulator offers them: best effort, deep enough for a burst.
+                qos = mocap if topic.startswith("/vrpn_mocap/") else reliable
                 publishers[topic] = graph.node.create_publisher(
                     message_class(type_name), topic, qos
                 )
@@ -146,43 +183,59 @@ def replay(
                 if tick.step == 0:
                     stamp = tick.header.stamp.sec * 10**9 + tick.header.stamp.nanosec
                     starts.setdefault(stamp, tick.episode)
+        if lockstep:
+            # Causal order, as the lockstep simulator produced it: by stamp, a step's poses and
+            # applied inputs before its tick. The recorder's log order is not causal (it may log
+            # the next period's poses before a tick it received late).
+            messages.sort(key=lambda m: (header_stamp_ns(m[2], m[3]), m[1] == "/et/tick"))
         start_wall, start_log = time.monotonic(), messages[0][0] if messages else 0
         reset_episodes: set[int] = set()
         for log_time, topic, _, data in messages:
             due = start_wall + (log_time - start_log) * 1e-9 / speed
-            if lockstep and time.monotonic() > due:
-                start_wall += time.monotonic() - due  # a lockstep wait delays what follows
-                due = time.monotonic()
-            while time.monotonic() < due:
+            while not lockstep and time.monotonic() < due:
                 graph.rclpy.spin_once(graph.node, timeout_sec=max(0.0, due - time.monotonic()))
-            if topic == "/et/tick":
-                tick = deserialize_message(data, StepTick)
-                if lockstep and tick.step > 0:
-                    # As in the recorded lockstep run: step k is released once every agent
-                    # decided step k-1 (bounded wait), so slow agents do not skip steps.
-                    wait_until = time.monotonic() + 2.0
-                    while time.monotonic() < wait_until and not all(
-                        (tick.episode, tick.step - 1, i) in decisions for i in range(n)
-                    ):
-                        graph.rclpy.spin_once(graph.node, timeout_sec=0.01)
-            elif topic.startswith("/vrpn_mocap/") and starts:
+            if topic.startswith("/vrpn_mocap/") and starts:
                 pose = deserialize_message(data, PoseStamped)
                 episode = starts.get(pose.header.stamp.sec * 10**9 + pose.header.stamp.nanosec)
                 if episode is not None and episode not in reset_episodes:
                     reset_episodes.add(episode)
                     graph._call(graph.server_reset, ResetEpisode.Request(seed=0, episode=episode))
             publishers[topic].publish(data)  # the recorded CDR bytes, as they were sent
-        graph.spin_for(1.0)
+            if lockstep and topic == "/et/tick":
+                # As in the recorded run, nothing newer than step k is sent before every agent
+                # decided step k (bounded wait: a missing decision is reported, not waited on).
+                tick = deserialize_message(data, StepTick)
+                wanted = [(tick.episode, tick.step, i) for i in range(n)]
+                wanted = [k for k in wanted if k in recorded]
+                wait_until = time.monotonic() + 5.0
+                while time.monotonic() < wait_until and not all(k in decisions for k in wanted):
+                    graph.rclpy.spin_once(graph.node, timeout_sec=0.01)
+        # The last step has no following tick to wait on: give its decisions time to arrive.
+        wait_until = time.monotonic() + 10.0
+        while time.monotonic() < wait_until and not all(k in decisions for k in recorded):
+            graph.spin_for(0.05)
+        graph.spin_for(0.5)
     finally:
         graph.stop()
-    recorded = recorded_decisions(recording)
     diffs = [np.abs(decisions[k] - u).max() for k, u in recorded.items() if k in decisions]
+    recorded_b = recorded_broadcasts(recording)
+    b_diffs = [np.abs(broadcasts[k] - b).max() for k, b in recorded_b.items() if k in broadcasts]
+    differing = sorted(
+        k
+        for k, b in recorded_b.items()
+        if k in broadcasts and np.abs(broadcasts[k] - b).max() > 1e-9
+    )
+    missing_keys = tuple(sorted(k for k in recorded if k not in decisions))
     return Comparison(
         steps_compared=len(diffs),
         max_abs_difference=float(max(diffs)) if diffs else float("nan"),
         median_abs_difference=float(np.median(diffs)) if diffs else float("nan"),
         missing=sum(1 for k in recorded if k not in decisions),
         identical_fraction=float(np.mean([d < 1e-6 for d in diffs])) if diffs else 0.0,
+        broadcasts_compared=len(b_diffs),
+        broadcast_max_abs_difference=float(max(b_diffs)) if b_diffs else float("nan"),
+        first_broadcast_difference=differing[0] if differing else None,
+        missing_keys=missing_keys[:10],
     )
 
 
@@ -205,8 +258,11 @@ def main(argv: list[str] | None = None) -> int:
         f"compared {result.steps_compared} recorded decisions "
         f"({result.missing} not reproduced): |du| max {result.max_abs_difference:.2e}, "
         f"median {result.median_abs_difference:.2e}, identical "
-        f"{100 * result.identical_fraction:.1f}%"
+        f"{100 * result.identical_fraction:.1f}%; {result.broadcasts_compared} broadcasts, "
+        f"|db| max {result.broadcast_max_abs_difference:.2e}"
     )
+    if result.missing_keys:
+        print(f"not reproduced (episode, step, agent): {list(result.missing_keys)}")
     return 0 if result.steps_compared else 1
 
 

@@ -146,11 +146,12 @@ def test_replay_reproduces_the_recorded_decisions(graph, tiny_pushing_policy, tm
         speed=1.0,
         log_dir=str(tmp_path / "replay_logs"),
     )
-    assert result.missing == 0 and result.steps_compared == 3 * 150
-    # Same data, same policy: most commands are reproduced exactly. Not all are yet (about half
-    # in our runs; once one decision differs, the next request differs and the rest of that
-    # agent's episode follows): the comparison reports it, docs/deployment.md says so.
-    assert result.median_abs_difference < 1e-3  # vs ~0.1 m/s between unrelated decisions
+    assert result.missing == 0 and result.steps_compared == 3 * 150, result.missing_keys
+    # Same poses in causal order, same policy: the server freezes the same snapshots and every
+    # agent makes the same decision, bit for bit.
+    assert result.broadcasts_compared == 150
+    assert result.broadcast_max_abs_difference == 0.0, result.first_broadcast_difference
+    assert result.identical_fraction == 1.0 and result.max_abs_difference == 0.0
 
 
 def test_bad_input_is_rejected_and_the_graph_goes_on(graph, tiny_pushing_policy):

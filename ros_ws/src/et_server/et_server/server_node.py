@@ -65,12 +65,18 @@ class ServerNode(Node):
             raise ValueError(
                 f"pose_topics needs {len(bodies)} topics (payload first), got {len(pose_topics)}"
             )
+        # Best effort (reliable publishers match too) with a deep queue: in lockstep a control
+        # period's samples (30 at 120 Hz) arrive in one burst, and sensor QoS's depth of 5 would
+        # drop some of them at random, so the finite-difference velocity would span a different
+        # interval from run to run.
+        pose_qos = QoSProfile(
+            depth=int(p("pose_queue_depth", 100).value),
+            reliability=qos_profile_sensor_data.reliability,
+            durability=qos_profile_sensor_data.durability,
+        )
         for name, topic in zip(bodies, pose_topics):
             self.create_subscription(
-                PoseStamped,
-                topic,
-                lambda msg, body=name: self.on_pose(body, msg),
-                qos_profile_sensor_data,
+                PoseStamped, topic, lambda msg, body=name: self.on_pose(body, msg), pose_qos
             )
         # tick: freeze when the simulator says step k is posed (sim, lockstep or real time);
         # timer: freeze every control period on this node's clock (robot mode, real mocap).
