@@ -48,8 +48,8 @@ def measure(
     seeds = [seed_base + k for k in range(episodes)]
     config = load_task_config("pushing")
     policy = load_policy(policy_dir, config)
-    # The graph integrates in float64 (pymunk); compare with the batched simulator in float64
-    # too, and report the float32 evaluation (what et_core.evaluate runs) beside it: the
+    # The graph integrates in float64 (pymunk) and a loaded policy acts in float64: so does
+    # et_core.evaluate. The float32 simulator (what training runs) is reported beside it: the
     # thresholds c, d > 0 make event-triggered episodes sensitive to rounding.
     offline = run_episodes(
         make_env(config, episodes, comm_mode=policy.comm_mode, dtype=torch.float64), policy, seeds
@@ -97,7 +97,7 @@ def main() -> int:
     p = measure(args.policy, args.episodes, args.mocap_rate)
     print(
         f"| {p.episodes} episodes | graph (lockstep, {args.mocap_rate:.0f} Hz mocap) "
-        "| batched sim, float64 | batched sim, float32 (et_core.evaluate) |"
+        "| batched sim, float64 (et_core.evaluate) | batched sim, float32 (training) |"
     )
     print("|---|---:|---:|---:|")
     print(

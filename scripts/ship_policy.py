@@ -1,6 +1,7 @@
 """Ship a trained policy: copy it under policies/<name>/ with its log and measured results.
 
     python scripts/ship_policy.py runs/pushing-event-s0 pushing-event [--episodes 1000]
+    python scripts/ship_policy.py policies/pushing-event pushing-event   # re-evaluate in place
 
 Copies the run's best-validated weights (``policy-best/``, chosen by the trainer's periodic
 evaluations on the validation seeds; ``policy/``, the final weights, with ``--final`` or when a run
@@ -15,16 +16,45 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import shutil
 from pathlib import Path
 
 import torch
 from et_core.config import config_from_dict
+from et_core.envs import make_env
 from et_core.evaluate import evaluate
-from et_core.policy import load_policy
+from et_core.policy import layout_metadata, load_policy
 
 REGRESSION_EPISODES = 200
 ROOT = Path(__file__).resolve().parent.parent
+
+
+def policy_source(run: Path, final: bool) -> Path:
+    """The policy directory to ship from a run (or a policy directory itself)."""
+    if (run / "policy.json").exists():
+        return run
+    if not final and (run / "policy-best" / "policy.json").exists():
+        return run / "policy-best"
+    return run / "policy"
+
+
+def exact_control_bounds(metadata: dict) -> None:
+    """Trainers before 2026-12-15 wrote the control bounds rounded to float32 (0.2000000030 for
+    0.2); write the task's exact bounds, which load_policy checks for equality."""
+    env = make_env(config_from_dict(metadata["task_config"]), 1, comm_mode=metadata["comm_mode"])
+    exact = layout_metadata(env, metadata["comm_mode"])
+    for key in ("control_low", "control_high"):
+        if not all(math.isclose(a, b, rel_tol=1e-7) for a, b in zip(metadata[key], exact[key])):
+            raise ValueError(f"{key} {metadata[key]} is not the task's {exact[key]}")
+        metadata[key] = exact[key]
+
+
+def exact_control_bounds_file(directory: Path) -> None:
+    path = directory / "policy.json"
+    metadata = json.loads(path.read_text())
+    exact_control_bounds(metadata)
+    path.write_text(json.dumps(metadata, indent=2) + "\n")
 
 
 def main() -> int:
@@ -45,26 +75,29 @@ def main() -> int:
     run = Path(args.run_dir)
     target = ROOT / "policies" / args.name
     target.mkdir(parents=True, exist_ok=True)
-    source = run / "policy"
-    if not args.final and (run / "policy-best" / "policy.json").exists():
-        source = run / "policy-best"
-    for name in ("actor.pt", "policy.json"):
-        shutil.copy2(source / name, target / name)
-    shutil.copy2(run / "log.csv", target / "log.csv")
+    source = policy_source(run, args.final)
+    shipped_from = None
+    if source.resolve() != target.resolve():  # else: re-evaluate a shipped policy in place
+        for name in ("actor.pt", "policy.json"):
+            shutil.copy2(source / name, target / name)
+        shutil.copy2(run / "log.csv", target / "log.csv")
+        shipped_from = str(source)
     metadata = json.loads((target / "policy.json").read_text())
+    exact_control_bounds(metadata)
     config = config_from_dict(metadata["task_config"])
     policy = load_policy(target, config)
     full = evaluate(policy, config, policy.comm_mode, args.episodes)
     regression = evaluate(policy, config, policy.comm_mode, REGRESSION_EPISODES)
     metadata["evaluation"] = dataclasses.asdict(full)
     metadata["regression"] = dataclasses.asdict(regression)
-    metadata["shipped_from"] = str(source)
+    if shipped_from is not None:
+        metadata["shipped_from"] = shipped_from
     (target / "policy.json").write_text(json.dumps(metadata, indent=2) + "\n")
     seeds = []
     for seed_run in [run, *map(Path, args.seed_runs)]:
-        chosen = seed_run / "policy"
-        if not args.final and (seed_run / "policy-best" / "policy.json").exists():
-            chosen = seed_run / "policy-best"
+        chosen = policy_source(seed_run, args.final)
+        if chosen != source:
+            exact_control_bounds_file(chosen)
         seed_policy = load_policy(chosen, config)
         seed = seed_policy.metadata["seed"]
         result = (

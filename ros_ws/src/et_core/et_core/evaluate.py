@@ -58,13 +58,16 @@ def evaluate(
     episodes: int = 1000,
     batch_size: int = 500,
     seed_base: int = EVAL_SEED_BASE,
+    dtype: torch.dtype = torch.float64,
 ) -> EvalResult:
     """Run ``episodes`` seeded episodes in batches and aggregate the paper's metrics."""
     success, performance, cost, distance = [], [], [], []
     done = 0
     while done < episodes:
         b = min(batch_size, episodes - done)
-        env = make_env(config, b, comm_mode=comm_mode)
+        # float64, as the graph (pymunk) integrates: a policy near its thresholds makes
+        # rounding-level differences visible, so the offline and graph numbers use one precision.
+        env = make_env(config, b, comm_mode=comm_mode, dtype=dtype)
         batch = run_episodes(env, policy, range(seed_base + done, seed_base + done + b))
         success.append(batch.success)
         performance.append(batch.performance)

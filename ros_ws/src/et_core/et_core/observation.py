@@ -93,4 +93,4 @@ def assemble_observation(
     dim_to_field = np.asarray(layout.dim_to_field().tolist())
     dim_mask = np.asarray(received, dtype=bool)[:, dim_to_field]
     held = np.where(dim_mask, others, MASKED_VALUE)
-    return np.concatenate([broadcast, own_fields, held.reshape(-1)]).astype(np.float32)
+    return np.concatenate([broadcast, own_fields, held.reshape(-1)]).astype(np.float64)

@@ -37,6 +37,14 @@ def policy_action_dim(env: TaskEnv, comm_mode: str) -> int:
     return env.action_dim if comm_mode == "event" else env.control_dim
 
 
+# A loaded policy acts in float64. In float32 the same observation gives outputs that differ by
+# up to 1e-4 between a batch of 1 (the agent node) and a batch of B (the offline evaluation):
+# different GEMM kernels round differently, and an event-triggered policy sitting near its
+# thresholds c, d = 0 then requests other fields, so the two runs diverge. In float64 they
+# agree to 1e-13. Training keeps float32; the weights are the same, only the arithmetic is exact.
+INFERENCE_DTYPE = torch.float64
+
+
 def to_env_actions(policy_actions: torch.Tensor, env: TaskEnv) -> torch.Tensor:
     """``(B, N, Ap)`` actor outputs in [-1, 1] -> ``(B, N, A)`` env actions (u in SI units).
 
@@ -117,7 +125,9 @@ class LoadedPolicy:
 
     @torch.no_grad()
     def __call__(self, obs: torch.Tensor, env: TaskEnv) -> torch.Tensor:
-        return to_env_actions(self.actor(obs.to(torch.float32)), env)
+        # A loaded policy is float64; the trainer's live actor (validation) stays float32.
+        actions = self.actor(obs.to(self.actor.body.weights[0].dtype))
+        return to_env_actions(actions.to(env.dtype), env)
 
     @torch.no_grad()
     def act_agent(self, agent: int, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -129,8 +139,8 @@ class LoadedPolicy:
         meta = self.metadata
         if obs.shape != (meta["obs_dim"],):
             raise ValueError(f"observation must have shape ({meta['obs_dim']},), got {obs.shape}")
-        out = self.actor.forward_agent(agent, torch.as_tensor(obs, dtype=torch.float32)[None])[0]
-        out = out.double().numpy()
+        out = self.actor.forward_agent(agent, torch.as_tensor(obs, dtype=INFERENCE_DTYPE)[None])[0]
+        out = out.numpy()
         low, high = np.asarray(meta["control_low"]), np.asarray(meta["control_high"])
         u = low + (out[:2] + 1.0) * 0.5 * (high - low)
         n, num_fields = meta["num_agents"], len(meta["fields"])
@@ -190,4 +200,4 @@ def load_policy(directory: str | Path, task_config: TaskConfig | None = None) ->
     except Exception as error:  # noqa: BLE001 - any unpickling/shape error means a bad file
         raise PolicyError(f"{actor_path}: cannot load actor weights ({error})") from None
     actor.eval()
-    return LoadedPolicy(actor=actor, metadata=metadata)
+    return LoadedPolicy(actor=actor.to(INFERENCE_DTYPE), metadata=metadata)

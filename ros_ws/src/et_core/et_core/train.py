@@ -199,6 +199,7 @@ class Trainer:
             episodes,
             batch_size=min(episodes, 500),
             seed_base=seed_base,
+            dtype=torch.float32,  # validation only ranks checkpoints: the fast precision
         )
 
     def _keep_if_best(self, result: EvalResult) -> None:

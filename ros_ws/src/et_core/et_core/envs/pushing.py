@@ -76,7 +76,9 @@ class PushingEnv(TaskEnv):
 
     def control_bounds(self) -> tuple[torch.Tensor, torch.Tensor]:
         robots = self.config.robots
-        high = torch.tensor([robots.max_speed_mps, robots.max_turn_rate_radps])
+        # float64: a float32 0.2 is 0.2000000030, and clamping to it would differ from the
+        # graph's exact 0.2 m/s at every saturated command.
+        high = torch.tensor([robots.max_speed_mps, robots.max_turn_rate_radps], dtype=torch.float64)
         return -high, high
 
     def _reset_physics(self, seeds: list[int]) -> None:

@@ -30,7 +30,7 @@ def attachment_points(num_agents: int, side_m: float) -> torch.Tensor:
         c, s = math.cos(angle), math.sin(angle)
         scale = half / max(abs(c), abs(s))
         points.append((scale * c, scale * s))
-    return torch.tensor(points)
+    return torch.tensor(points, dtype=torch.float64)
 
 
 class TransportEnv(TaskEnv):
@@ -48,7 +48,8 @@ class TransportEnv(TaskEnv):
 
     def control_bounds(self) -> tuple[torch.Tensor, torch.Tensor]:
         bound = self.config.agents.force_bound_n
-        return torch.tensor([-bound, -bound]), torch.tensor([bound, bound])
+        high = torch.tensor([bound, bound], dtype=torch.float64)
+        return -high, high
 
     def _reset_physics(self, seeds: list[int]) -> None:
         episode = self.config.episode
