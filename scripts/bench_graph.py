@@ -97,8 +97,8 @@ def realtime_cpu(policy: str, seconds: float) -> dict[str, float]:
         graph.wait_ready()
         from et_interfaces.srv import ResetEpisode
 
-        graph._call(graph.server_reset, ResetEpisode.Request(seed=EVAL_SEED_BASE, episode=0))
-        graph._call(graph.sim_reset, ResetEpisode.Request(seed=EVAL_SEED_BASE, episode=0))
+        graph.call(graph.server_reset, ResetEpisode.Request(seed=EVAL_SEED_BASE, episode=0))
+        graph.call(graph.sim_reset, ResetEpisode.Request(seed=EVAL_SEED_BASE, episode=0))
         graph.spin_for(2.0)
         before = {name: cpu_seconds(p.pid) for name, p in graph.processes.items()}
         start = time.perf_counter()

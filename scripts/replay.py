@@ -117,9 +117,9 @@ def replay(
     graph.num_agents = n = graph.config.num_agents
     common = ["--ros-args", "-p", f"task:={task}"]
     server_args = [] if has_ticks else ["-p", "snapshot_trigger:=timer"]
-    graph._start("server", [executable("et_server", "server_node"), *common, *server_args])
+    graph.start_process("server", [executable("et_server", "server_node"), *common, *server_args])
     for i in range(n):
-        graph._start(
+        graph.start_process(
             f"agent_{i}",
             [
                 executable("et_agent", "agent_node"),
@@ -134,7 +134,7 @@ def replay(
                 f"__node:=et_agent_{i}",
             ],
         )
-    graph._init_ros()
+    graph.init_ros()
     reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     mocap = QoSProfile(depth=100, reliability=qos_profile_sensor_data.reliability)
     decisions: dict[tuple[int, int, int], np.ndarray] = {}
@@ -199,7 +199,7 @@ def replay(
                 episode = starts.get(pose.header.stamp.sec * 10**9 + pose.header.stamp.nanosec)
                 if episode is not None and episode not in reset_episodes:
                     reset_episodes.add(episode)
-                    graph._call(graph.server_reset, ResetEpisode.Request(seed=0, episode=episode))
+                    graph.call(graph.server_reset, ResetEpisode.Request(seed=0, episode=episode))
             publishers[topic].publish(data)  # the recorded CDR bytes, as they were sent
             if lockstep and topic == "/et/tick":
                 # As in the recorded run, nothing newer than step k is sent before every agent

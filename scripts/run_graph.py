@@ -92,7 +92,10 @@ class Graph:
         self.team_reports: dict[int, list[EpisodeReport]] = {}
 
     # ---- processes ------------------------------------------------------------------------
-    def _start(self, name: str, command: list[str]) -> None:
+    def start_process(self, name: str, command: list[str]) -> None:
+        """Start one node process ``name`` (logged to ``<log_dir>/<name>.log``, stopped by
+        :meth:`stop`) with this graph's ROS environment (own domain id, loopback-only discovery
+        unless robot mode widens it)."""
         log_dir = Path(self.options.log_dir)
         log_dir.mkdir(parents=True, exist_ok=True)
         log = log_dir / f"{name}.log"
@@ -132,7 +135,7 @@ class Graph:
             "team_spacing_m": o.team_spacing_m,
         }
         sim_args = [a for k, v in sim_params.items() for a in ("-p", f"{k}:={v}")]
-        self._start(
+        self.start_process(
             "sim", [executable("et_sim", "sim_node"), *common, *sim_args, *o.extra_sim_params]
         )
         for team in range(o.teams):
@@ -151,12 +154,12 @@ class Graph:
                     f"origin_y_m:={team * o.team_spacing_m}",
                 ]
             )
-            self._start(
+            self.start_process(
                 f"server{ns.replace('/', '_')}",
                 [executable("et_server", "server_node"), *common, *team_args],
             )
         if o.record:
-            self._start(
+            self.start_process(
                 "recorder",
                 [
                     executable("et_server", "recorder_node"),
@@ -171,7 +174,7 @@ class Graph:
                 robot = self.team_robots(team)[i] if o.teams > 1 else f"robot_{i}"
                 name = f"agent_{i}" if o.teams == 1 else f"agent_{robot}"
                 ns_args = [] if o.teams == 1 else ["-r", f"__ns:={self.team_namespace(team)}"]
-                self._start(
+                self.start_process(
                     name,
                     [
                         executable("et_agent", "agent_node"),
@@ -193,7 +196,7 @@ class Graph:
                 for team, i in agents[g : g + o.agents_per_process]:
                     robot = self.team_robots(team)[i] if o.teams > 1 else f"robot_{i}"
                     specs += ["--agent", f"{self.team_namespace(team)}:{i}:{robot}"]
-                self._start(
+                self.start_process(
                     f"agents_{g // o.agents_per_process}",
                     [
                         executable("et_agent", "agent_group"),
@@ -204,9 +207,10 @@ class Graph:
                         *specs,
                     ],
                 )
-        self._init_ros()
+        self.init_ros()
 
-    def _init_ros(self) -> None:
+    def init_ros(self) -> None:
+        """Start the orchestrator's own node (clients, subscriptions); :meth:`start` calls it."""
         import rclpy
         from et_interfaces.msg import CommCost, CommEvent, EpisodeResult, StepTick
         from et_interfaces.srv import ResetEpisode
@@ -311,7 +315,8 @@ class Graph:
             self.spin_for(0.1)
         raise TimeoutError(f"graph not ready after {timeout_s} s; logs in {self.options.log_dir}")
 
-    def _call(self, client, request, timeout_s: float = 10.0):
+    def call(self, client, request, timeout_s: float = 10.0):
+        """Call a service asynchronously and spin until the answer (or ``timeout_s``)."""
         future = client.call_async(request)
         deadline = time.monotonic() + timeout_s
         while not future.done():
@@ -335,8 +340,8 @@ class Graph:
 
         start = time.monotonic()
         for client in self.server_resets:
-            self._call(client, ResetEpisode.Request(seed=seed, episode=episode))
-        self._call(self.sim_reset, ResetEpisode.Request(seed=seed, episode=episode))
+            self.call(client, ResetEpisode.Request(seed=seed, episode=episode))
+        self.call(self.sim_reset, ResetEpisode.Request(seed=seed, episode=episode))
         teams = range(self.options.teams)
         while not all((t, episode) in self.results for t in teams):
             if time.monotonic() - start > timeout_s:
@@ -379,7 +384,7 @@ class Graph:
             for t in range(self.options.teams)
         ]
         for client in clients:
-            answer = self._call(client, SetGoal.Request(x_m=x_m, y_m=y_m))
+            answer = self.call(client, SetGoal.Request(x_m=x_m, y_m=y_m))
             if not answer.success:
                 raise RuntimeError(f"{client.srv_name}: {answer.message}")
 

@@ -158,7 +158,7 @@ def start(rig: RigConfig, log_dir: Path, record: str | None) -> RobotRun:
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
     config = load_task_config(rig.task)
     graph.config, graph.num_agents = config, config.num_agents
-    graph._init_ros()
+    graph.init_ros()
     return RobotRun(graph=graph, rig=rig)
 
 
@@ -167,7 +167,7 @@ def launch_nodes(run: RobotRun) -> None:
     policy = str(Path(rig.policy).resolve())
     names = [r.name for r in rig.robots]
     common = ["--ros-args", "-p", f"task:={rig.task}"]
-    graph._start(
+    graph.start_process(
         "server",
         [
             executable("et_server", "server_node"),
@@ -187,7 +187,7 @@ def launch_nodes(run: RobotRun) -> None:
         ],
     )
     if graph.options.record:
-        graph._start(
+        graph.start_process(
             "recorder",
             [
                 executable("et_server", "recorder_node"),
@@ -198,7 +198,7 @@ def launch_nodes(run: RobotRun) -> None:
         )
     workspace = ",".join(str(v) for v in rig.workspace)
     for index, robot in enumerate(rig.robots):
-        graph._start(
+        graph.start_process(
             f"agent_{index}",
             [
                 executable("et_agent", "agent_node"),
@@ -294,7 +294,7 @@ def main(argv: list[str] | None = None) -> int:
         wait_agents(run)
         from et_interfaces.srv import ResetEpisode
 
-        graph._call(graph.server_reset, ResetEpisode.Request(seed=0, episode=0))
+        graph.call(graph.server_reset, ResetEpisode.Request(seed=0, episode=0))
         config = graph.config
         graph.spin_for(config.timing.control_period_s * (config.timing.episode_steps + 2))
     finally:

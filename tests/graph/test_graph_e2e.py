@@ -183,7 +183,7 @@ def test_bad_input_is_rejected_and_the_graph_goes_on(graph, tiny_pushing_policy)
         ),
     ]
     for request, message in bad:
-        answer = graph._call(client, request)
+        answer = graph.call(client, request)
         assert not answer.accepted and message in answer.error
         assert list(answer.values) == [-1.0] * 24  # nothing delivered
     nan_pose = PoseStamped()

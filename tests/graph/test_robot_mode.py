@@ -69,7 +69,7 @@ class Rig:
         self.rig = rig_config(**changes)
         self.run = start(self.rig, tmp_path / "logs", str(tmp_path / "run.mcap"))
         g = self.graph = self.run.graph
-        g._start(
+        g.start_process(
             "rig",
             [
                 executable("et_sim", "sim_node"),
@@ -112,7 +112,7 @@ class Rig:
         while not client.service_is_ready() and time.monotonic() < deadline:
             g.spin_for(0.1)
         self.seed, self.sim_reset = seed, client
-        g._call(client, ResetEpisode.Request(seed=seed, episode=0))  # place the objects
+        g.call(client, ResetEpisode.Request(seed=seed, episode=0))  # place the objects
 
     def _heartbeat(self) -> None:
         from std_msgs.msg import Bool
@@ -127,8 +127,8 @@ class Rig:
         wait_agents(self.run)
         # Restart the rig's episode as the robot-mode episode starts, so that robot 1's failure
         # (when enabled) comes 5 s into it, as in training.
-        self.graph._call(self.sim_reset, ResetEpisode.Request(seed=self.seed, episode=0))
-        self.graph._call(self.graph.server_reset, ResetEpisode.Request(seed=0, episode=0))
+        self.graph.call(self.sim_reset, ResetEpisode.Request(seed=self.seed, episode=0))
+        self.graph.call(self.graph.server_reset, ResetEpisode.Request(seed=0, episode=0))
 
     def commands_since(self, t: float) -> list[float]:
         return [u for stamp, u in self.commands if stamp >= t]
