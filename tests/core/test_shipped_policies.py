@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from et_core.config import config_from_dict, load_task_config
 from et_core.envs import make_env
@@ -58,3 +59,22 @@ def test_the_main_policies_are_shipped():
         "pushing-low",
         "pushing-none",
     } <= names
+
+
+def test_the_agent_nodes_decision_equals_the_batched_evaluations():
+    """One agent's call (batch of 1, as on the robot) gives what the batched evaluation gives:
+    in float32 the two differed by up to 1e-4 and flipped event-triggered requests."""
+    import torch
+
+    config = load_task_config("pushing")
+    policy = load_policy(POLICIES / "pushing-event", config)
+    env = make_env(config, 64, comm_mode="event", dtype=torch.float64)
+    obs = env.reset(list(range(64)))
+    for _ in range(20):  # observations from a real rollout, with received and missing fields
+        obs = env.step(policy(obs, env)).obs
+    batched = policy(obs, env)
+    for b in range(64):
+        for i in range(config.num_agents):
+            u, c, d = policy.act_agent(i, obs[b, i].numpy())
+            single = torch.from_numpy(np.concatenate([u, c, d]))
+            assert torch.allclose(single, batched[b, i], rtol=0, atol=1e-12)

@@ -39,9 +39,28 @@ def test_pymunk_world_matches_the_batched_simulator(pushing):
             error = np.hypot(*(env.position[0].numpy() - np.array(world.payload.position)))
             worst = max(worst, error)
             assert np.allclose(
-                env.robot_position[0].numpy(), [tuple(r.position) for r in world.robots], atol=1e-9
+                env.robot_position[0].numpy(), [tuple(r.position) for r in world.robots], atol=1e-12
             )
-        assert worst < 1e-9
+        assert worst < 1e-12  # measured 7e-15 m: rounding only
+
+
+def test_both_simulators_clamp_commands_to_the_exact_bounds(pushing):
+    # A float32 bound (0.2 -> 0.2000000030) once made every saturated command differ between the
+    # graph and the batched simulator, and the episodes diverged.
+    sim = PushingSimulation(pushing)
+    sim.reset(seed=0, episode=0, start_s=0.0)
+    too_fast = np.array([[9.0, 9.0], [-9.0, -9.0], [0.1, 0.1]])
+    env = make_env(pushing, 1, dtype=torch.float64)
+    clamped = env.clamp_control(torch.from_numpy(too_fast)).numpy()
+    assert (
+        clamped.tolist()
+        == sim.applied_inputs(too_fast).tolist()
+        == [
+            [0.2, 0.5],
+            [-0.2, -0.5],
+            [0.1, 0.1],
+        ]
+    )
 
 
 def test_rigid_contacts_keep_robots_out_of_the_payload(pushing):

@@ -104,3 +104,52 @@ def circle_circle_forces(pos: torch.Tensor, radius: float, stiffness: float) -> 
     not_self = ~torch.eye(n, dtype=torch.bool, device=pos.device).unsqueeze(-1)
     push = torch.where(not_self, stiffness * penetration / torch.clamp(dist, min=1e-9), 0.0)
     return (push * delta).sum(dim=2)
+
+
+def robot_drive(
+    yaw: torch.Tensor,
+    velocity: torch.Tensor,
+    yaw_rate: torch.Tensor,
+    contact: torch.Tensor,
+    u: torch.Tensor,
+    *,
+    mass: float,
+    inertia: float,
+    force_limit: float,
+    torque_limit: float,
+    dt: float,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Wheel force and torque of unicycle robots tracking ``u = [u_v, u_omega]``.
+
+    The wheels push along the heading towards ``u_v`` and across it towards zero lateral speed
+    (no side slip), each within ``force_limit`` [N], cancelling the contact force on the robot
+    as far as the limit allows (a robot pressed by the payload holds its speed while it can);
+    the turning torque tracks ``u_omega`` within ``torque_limit`` [N m]. One function for the
+    batched simulator and the pymunk world, so the two drive models cannot drift apart.
+
+    Args:
+        yaw: ``(..., N)`` [rad]; velocity: ``(..., N, 2)`` world frame [m/s];
+        yaw_rate: ``(..., N)`` [rad/s]; contact: ``(..., N, 2)`` contact force on each robot,
+        world frame [N]; u: ``(..., N, 2)`` applied input [m/s, rad/s].
+
+    Returns:
+        ``(force (..., N, 2) world frame [N], torque (..., N) [N m])``, the wheels' share only
+        (add ``contact`` for the robot's total force).
+    """
+    heading_x, heading_y = torch.cos(yaw), torch.sin(yaw)
+    fwd_speed = velocity[..., 0] * heading_x + velocity[..., 1] * heading_y
+    lat_speed = -velocity[..., 0] * heading_y + velocity[..., 1] * heading_x
+    contact_fwd = contact[..., 0] * heading_x + contact[..., 1] * heading_y
+    contact_lat = -contact[..., 0] * heading_y + contact[..., 1] * heading_x
+    gain = mass / dt  # the force that reaches the target speed in one step
+    drive_fwd = torch.clamp(gain * (u[..., 0] - fwd_speed) - contact_fwd, -force_limit, force_limit)
+    drive_lat = torch.clamp(gain * (0.0 - lat_speed) - contact_lat, -force_limit, force_limit)
+    force = torch.stack(
+        [
+            drive_fwd * heading_x - drive_lat * heading_y,
+            drive_fwd * heading_y + drive_lat * heading_x,
+        ],
+        dim=-1,
+    )
+    torque = torch.clamp(inertia / dt * (u[..., 1] - yaw_rate), -torque_limit, torque_limit)
+    return force, torque

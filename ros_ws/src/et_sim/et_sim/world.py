@@ -22,7 +22,7 @@ import torch
 from et_core.config import PushingConfig
 from et_core.envs.base import episode_generator
 from et_core.observation import WorldEstimate
-from et_core.physics import circle_circle_forces, circle_square_contact
+from et_core.physics import circle_circle_forces, circle_square_contact, robot_drive
 
 CONTACT_MODELS = ("spring", "rigid")
 
@@ -164,23 +164,21 @@ class PushingWorld:
             # The wheels compensate last step's collision forces, as they compensate the
             # springs' forces in the spring model.
             contact = self._rigid_contact
+        drive, torque = robot_drive(
+            torch.tensor([[body.angle for body in self.robots]], dtype=torch.float64),
+            torch.tensor([[tuple(body.velocity) for body in self.robots]], dtype=torch.float64),
+            torch.tensor([[body.angular_velocity for body in self.robots]], dtype=torch.float64),
+            torch.from_numpy(np.asarray(contact, dtype=np.float64))[None],
+            torch.from_numpy(u)[None],
+            mass=robots.mass_kg,
+            inertia=robots.inertia_kgm2,
+            force_limit=robots.drive_force_n,
+            torque_limit=robots.drive_torque_nm,
+            dt=dt,
+        )
         for index, body in enumerate(self.robots):
-            heading = np.array([math.cos(body.angle), math.sin(body.angle)])
-            lateral = np.array([-heading[1], heading[0]])
-            v = np.array(body.velocity)
-            gain, limit = robots.mass_kg / dt, robots.drive_force_n
-            c_fwd, c_lat = contact[index] @ heading, contact[index] @ lateral
-            drive_fwd = np.clip(gain * (u[index, 0] - v @ heading) - c_fwd, -limit, limit)
-            drive_lat = np.clip(gain * (0.0 - v @ lateral) - c_lat, -limit, limit)
-            total = contact[index] + drive_fwd * heading + drive_lat * lateral
-            body.force = tuple(total)
-            body.torque = float(
-                np.clip(
-                    robots.inertia_kgm2 / dt * (u[index, 1] - body.angular_velocity),
-                    -robots.drive_torque_nm,
-                    robots.drive_torque_nm,
-                )
-            )
+            body.force = tuple(contact[index] + drive[0, index].numpy())
+            body.torque = float(torque[0, index])
         self.space.step(dt)
         if self.contact_model == "rigid":
             self._rigid_contact = np.array([_collision_force(body, dt) for body in self.robots])

@@ -25,7 +25,12 @@ from et_core.comm import FieldLayout
 from et_core.config import PushingConfig
 from et_core.envs.base import TaskEnv, episode_generator
 from et_core.geometry import to_frame, wrap_angle
-from et_core.physics import circle_circle_forces, circle_square_contact, integrate_payload
+from et_core.physics import (
+    circle_circle_forces,
+    circle_square_contact,
+    integrate_payload,
+    robot_drive,
+)
 
 
 class PushingState(NamedTuple):
@@ -174,27 +179,20 @@ class PushingEnv(TaskEnv):
         contact, payload_force, payload_torque = self.contact_forces(state)
 
         # Robots: wheels supply what tracks the command, within their force limit.
-        heading_x, heading_y = torch.cos(state.robot_yaw), torch.sin(state.robot_yaw)
-        v = state.robot_velocity
-        fwd_speed = v[..., 0] * heading_x + v[..., 1] * heading_y
-        lat_speed = -v[..., 0] * heading_y + v[..., 1] * heading_x
-        contact_fwd = contact[..., 0] * heading_x + contact[..., 1] * heading_y
-        contact_lat = -contact[..., 0] * heading_y + contact[..., 1] * heading_x
-        gain = robots.mass_kg / dt
-        limit = robots.drive_force_n
-        drive_fwd = torch.clamp(gain * (u[..., 0] - fwd_speed) - contact_fwd, -limit, limit)
-        drive_lat = torch.clamp(gain * (0.0 - lat_speed) - contact_lat, -limit, limit)
-        total_fwd = contact_fwd + drive_fwd
-        total_lat = contact_lat + drive_lat
-        accel_x = (total_fwd * heading_x - total_lat * heading_y) / robots.mass_kg
-        accel_y = (total_fwd * heading_y + total_lat * heading_x) / robots.mass_kg
-        robot_velocity = v + torch.stack([accel_x, accel_y], dim=-1) * dt
-        robot_position = state.robot_position + robot_velocity * dt
-        torque = torch.clamp(
-            robots.inertia_kgm2 / dt * (u[..., 1] - state.robot_yaw_rate),
-            -robots.drive_torque_nm,
-            robots.drive_torque_nm,
+        drive, torque = robot_drive(
+            state.robot_yaw,
+            state.robot_velocity,
+            state.robot_yaw_rate,
+            contact,
+            u,
+            mass=robots.mass_kg,
+            inertia=robots.inertia_kgm2,
+            force_limit=robots.drive_force_n,
+            torque_limit=robots.drive_torque_nm,
+            dt=dt,
         )
+        robot_velocity = state.robot_velocity + (contact + drive) * (dt / robots.mass_kg)
+        robot_position = state.robot_position + robot_velocity * dt
         robot_yaw_rate = state.robot_yaw_rate + torque * (dt / robots.inertia_kgm2)
         robot_yaw = state.robot_yaw + robot_yaw_rate * dt
 
