@@ -26,7 +26,9 @@ from et_core.maddpg import MADDPG, MADDPGConfig, ReplayBuffer
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def update_rate(batch_size: int, repeats: int, threads: int) -> float:
+def update_rate(batch_size: int, repeats: int, threads: int, bf16: bool = False) -> float:
+    """Median MADDPG updates/s; ``bf16``: under CPU autocast to bfloat16 (a measured lever,
+    not what the trainer uses: its effect on learning is untested)."""
     torch.set_num_threads(threads)
     env = make_env("pushing", 1)
     learner = MADDPG(
@@ -35,13 +37,18 @@ def update_rate(batch_size: int, repeats: int, threads: int) -> float:
     buffer = ReplayBuffer(50_000, 3, env.obs_dim, env.state_dim, env.action_dim)
     buffer.size = buffer.capacity
     generator = torch.Generator().manual_seed(0)
+
+    def update() -> None:
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+            learner.update(buffer.sample(batch_size, generator))
+
     for _ in range(3):
-        learner.update(buffer.sample(batch_size, generator))
+        update()
     rates = []
     for _ in range(repeats):
         start = time.perf_counter()
         for _ in range(10):
-            learner.update(buffer.sample(batch_size, generator))
+            update()
         rates.append(10 / (time.perf_counter() - start))
     return statistics.median(rates)
 
@@ -91,10 +98,15 @@ def main() -> int:
     args = parser.parse_args()
     print(f"torch {torch.__version__}, {args.threads} thread(s), median of {args.repeats}")
     print()
-    print("| minibatch | MADDPG updates/s (3 agents, 4x64 actor and critic) |")
-    print("|---:|---:|")
+    print(
+        "| minibatch | MADDPG updates/s (3 agents, 4x64 actor and critic), float32 "
+        "| bfloat16 autocast | ratio |"
+    )
+    print("|---:|---:|---:|---:|")
     for batch in (256, 1024, 4096):
-        print(f"| {batch} | {update_rate(batch, args.repeats, args.threads):.1f} |", flush=True)
+        fp32 = update_rate(batch, args.repeats, args.threads)
+        bf16 = update_rate(batch, args.repeats, args.threads, bf16=True)
+        print(f"| {batch} | {fp32:.1f} | {bf16:.1f} | {bf16 / fp32:.2f} |", flush=True)
     print()
     print("| parallel episodes | pushing env-steps/s (event masking, 5 substeps) |")
     print("|---:|---:|")

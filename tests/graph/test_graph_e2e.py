@@ -216,3 +216,23 @@ def test_bad_input_is_rejected_and_the_graph_goes_on(graph, tiny_pushing_policy)
         if not item.ros_msg.accepted
     ]
     assert len(rejected) >= 3
+
+
+@pytest.mark.parametrize(
+    ("package", "node", "parameter", "message"),
+    [
+        ("et_server", "server_node", "pose_queue_depth:=0", "pose_queue_depth must be >= 1"),
+        ("et_sim", "sim_node", "teams:=0", "parameter teams must be >= 1"),
+        ("et_sim", "sim_node", "task:=pushin", "pushin"),
+    ],
+)
+def test_a_bad_parameter_is_named_and_the_node_exits_2(package, node, parameter, message):
+    result = subprocess.run(
+        [executable(package, node), "--ros-args", "-p", parameter],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert result.returncode == 2, result.stderr[-2000:]
+    assert message in result.stderr

@@ -11,6 +11,7 @@ published on ``/et/comm_cost``; every request is logged on ``/et/comm_events``.
 from __future__ import annotations
 
 import math
+import sys
 
 import rclpy
 from et_core.config import load_task_config
@@ -69,8 +70,11 @@ class ServerNode(Node):
         # period's samples (30 at 120 Hz) arrive in one burst, and sensor QoS's depth of 5 would
         # drop some of them at random, so the finite-difference velocity would span a different
         # interval from run to run.
+        depth = int(p("pose_queue_depth", 100).value)
+        if depth < 1:
+            raise ValueError(f"pose_queue_depth must be >= 1 sample, got {depth}")
         pose_qos = QoSProfile(
-            depth=int(p("pose_queue_depth", 100).value),
+            depth=depth,
             reliability=qos_profile_sensor_data.reliability,
             durability=qos_profile_sensor_data.durability,
         )
@@ -281,15 +285,20 @@ class ServerNode(Node):
 def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     node = None
+    code = 0
     try:
         node = ServerNode()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ValueError as error:  # a bad parameter or task config: say which, exit 2
+        print(f"et_server: {error}", file=sys.stderr)
+        code = 2
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+    sys.exit(code)
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ step (an agent silent for ``lockstep_timeout_s`` of wall time is declared lost: 
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -395,15 +396,20 @@ class SimNode(Node):
 def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     node = None
+    code = 0
     try:
         node = SimNode()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ValueError as error:  # a bad parameter or task config: say which, exit 2
+        print(f"et_sim: {error}", file=sys.stderr)
+        code = 2
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+    sys.exit(code)
 
 
 if __name__ == "__main__":
