@@ -78,5 +78,5 @@ def test_overrides_shrink_the_real_config():
 
 
 def test_missing_file_is_reported(tmp_path):
-    with pytest.raises(ConfigError, match="config file not found"):
+    with pytest.raises(ConfigError, match="unknown task"):
         load_task_config(tmp_path / "nope.yaml")

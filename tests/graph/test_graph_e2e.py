@@ -223,7 +223,7 @@ def test_bad_input_is_rejected_and_the_graph_goes_on(graph, tiny_pushing_policy)
     [
         ("et_server", "server_node", "pose_queue_depth:=0", "pose_queue_depth must be >= 1"),
         ("et_sim", "sim_node", "teams:=0", "parameter teams must be >= 1"),
-        ("et_sim", "sim_node", "task:=pushin", "pushin"),
+        ("et_sim", "sim_node", "task:=pushin", "unknown task 'pushin'"),
     ],
 )
 def test_a_bad_parameter_is_named_and_the_node_exits_2(package, node, parameter, message):

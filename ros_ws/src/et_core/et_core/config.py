@@ -419,7 +419,10 @@ def load_task_config(
     if str(name_or_path) in TASK_NAMES:
         path = CONFIG_DIR / f"{name_or_path}.yaml"
     if not path.is_file():
-        raise ConfigError(f"config file not found: {path}")
+        raise ConfigError(
+            f"unknown task {str(name_or_path)!r}: neither a task name "
+            f"({', '.join(sorted(TASK_NAMES))}) nor a YAML file"
+        )
     with path.open() as stream:
         try:
             data = yaml.safe_load(stream)
