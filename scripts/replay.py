@@ -199,6 +199,11 @@ def replay(
                 episode = starts.get(pose.header.stamp.sec * 10**9 + pose.header.stamp.nanosec)
                 if episode is not None and episode not in reset_episodes:
                     reset_episodes.add(episode)
+                    if reset_episodes != {episode}:
+                        # Let the previous episode's last poses (sent just before) reach the
+                        # server first: processed after the reset, they would be differenced
+                        # with the new episode's first pose (the bodies teleport at a reset).
+                        graph.spin_for(0.5)
                     graph.call(graph.server_reset, ResetEpisode.Request(seed=0, episode=episode))
             publishers[topic].publish(data)  # the recorded CDR bytes, as they were sent
             if lockstep and topic == "/et/tick":

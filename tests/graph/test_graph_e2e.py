@@ -139,6 +139,7 @@ def test_replay_reproduces_the_recorded_decisions(graph, tiny_pushing_policy, tm
 
     graph.wait_ready()
     graph.run_episode(0, SEED)
+    graph.run_episode(1, SEED + 1)  # an episode boundary: the bodies teleport
     graph.stop()
     result = replay(
         graph.options.record,
@@ -146,10 +147,10 @@ def test_replay_reproduces_the_recorded_decisions(graph, tiny_pushing_policy, tm
         speed=1.0,
         log_dir=str(tmp_path / "replay_logs"),
     )
-    assert result.missing == 0 and result.steps_compared == 3 * 150, result.missing_keys
+    assert result.missing == 0 and result.steps_compared == 2 * 3 * 150, result.missing_keys
     # Same poses in causal order, same policy: the server freezes the same snapshots and every
     # agent makes the same decision, bit for bit.
-    assert result.broadcasts_compared == 150
+    assert result.broadcasts_compared == 2 * 150
     assert result.broadcast_max_abs_difference == 0.0, result.first_broadcast_difference
     assert result.identical_fraction == 1.0 and result.max_abs_difference == 0.0
 
