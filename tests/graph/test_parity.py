@@ -18,6 +18,6 @@ def test_graph_agrees_with_the_batched_simulator(tmp_path):
     assert abs(parity.graph_success - parity.offline_success) <= 0.05
     assert parity.cost_equals_fields_returned  # the server charges what it returned
     # Same world to 1e-15 m, same float64 policy: most episodes are the same episode. Chaos
-    # (contacts) grows 1e-15 into a flipped threshold in a few (8% in our run).
+    # (contacts) grows 1e-15 into a flipped threshold in a few (2-8% in our runs).
     assert parity.same_cost_share >= 0.8
     assert abs(parity.graph_mean_e - parity.offline_mean_e) < 0.5
