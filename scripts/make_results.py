@@ -256,13 +256,25 @@ def train_command(shipped: Shipped) -> tuple[str, list[str]]:
     for key in NO_CLI_FLAG:
         if key in maddpg and maddpg[key] != defaults[key]:
             notes.append(f"`{key}` = {maddpg[key]} differs from the default and has no CLI flag")
-    if train.get("max_wall_s"):
+    stopped_by_clock = meta.get("episodes") != train.get("total_episodes")
+    if str(meta.get("shipped_from", "")).endswith("policy-best"):
+        notes.append(
+            f"the weights are the run's best validation checkpoint, at episode "
+            f"{meta.get('episodes')}; the command above runs to that episode, whose "
+            "`policy-best/` is that checkpoint"
+        )
+    elif train.get("max_wall_s") and stopped_by_clock:
         notes.append(
             f"trained with `--max-wall-s {train['max_wall_s']:g}`, which stopped it at "
             f"{meta.get('episodes')} episodes; the command above fixes that count instead"
         )
     if train.get("stop_at_success"):
         notes.append("`--stop-at-success` ends the run at the first evaluation reaching it")
+    if meta.get("commit"):
+        notes.append(
+            f"trained at commit `{meta['commit']}`: check it out to reproduce the run bit for "
+            "bit (a later change of the simulator's float32 arithmetic changes the curve)"
+        )
     return shlex.join(args), notes
 
 

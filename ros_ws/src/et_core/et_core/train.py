@@ -93,16 +93,24 @@ def task_defaults(task: str) -> dict[str, Any]:
 
 
 def _git_commit() -> str:
-    try:
+    """Short commit of the code this process runs, ``-dirty`` if tracked files differ."""
+
+    def git(*args: str) -> str:
         out = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
+            ["git", *args],
             capture_output=True,
             text=True,
             timeout=5,
             check=False,
             cwd=Path(__file__).resolve().parent,
         )
-        return out.stdout.strip() or "unknown"
+        return out.stdout.strip()
+
+    try:
+        commit = git("rev-parse", "--short", "HEAD")
+        if not commit:
+            return "unknown"
+        return commit + ("-dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
     except OSError:
         return "unknown"
 
@@ -114,6 +122,9 @@ class Trainer:
         if config.comm_mode not in COMM_MODES:
             raise ValueError(f"comm_mode must be one of {COMM_MODES}, got {config.comm_mode!r}")
         self.config = config
+        # The code is imported now: its commit is this run's provenance, whatever HEAD is when a
+        # policy is exported later (a run may outlive several commits).
+        self.commit = _git_commit()
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         torch.set_num_threads(config.threads)
@@ -260,7 +271,7 @@ class Trainer:
             "episodes": self.episodes,
             "updates": self.learner.updates,
             "wall_time_s": round(self.wall_s, 1),
-            "commit": _git_commit(),
+            "commit": self.commit,
             "train_config": {k: v for k, v in dataclasses.asdict(cfg).items() if k != "maddpg"},
             "maddpg": dataclasses.asdict(cfg.maddpg),
             "task_config": config_to_dict(self.task_config),
