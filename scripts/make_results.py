@@ -278,6 +278,57 @@ def train_command(shipped: Shipped) -> tuple[str, list[str]]:
     return shlex.join(args), notes
 
 
+def cost_by_requester(shipped: Shipped, config: TaskConfig, episodes: int = 200) -> list[str]:
+    """Who pays the event-triggered C: received fields per episode by requesting agent."""
+    from et_core.rollout import run_episodes
+
+    policy = load_policy(shipped.directory, config)
+    env = make_env(config, episodes, comm_mode="event", dtype=torch.float64)
+    seeds = range(EVAL_SEED_BASE, EVAL_SEED_BASE + episodes)
+    masks = torch.stack(run_episodes(env, policy, seeds, record=True).masks)  # (T, B, N, N, L)
+    n = config.num_agents
+    total = masks.sum(dim=(0, 3, 4)).double().mean(dim=0)  # (N,) by requester
+    own = torch.stack([masks[:, :, i, i].sum(dim=(0, -1)) for i in range(n)], -1).double()
+    failed = config.failure.robot if config.failure.enabled else None
+    fail_step = math.ceil(config.failure.time_s / config.timing.control_period_s - 1e-9)
+    after = masks[fail_step:].sum(dim=(0, 3, 4)).double().mean(dim=0)
+    rows = [
+        [
+            f"agent {i + 1}"
+            + (f" (fails at t = {config.failure.time_s:g} s)" if i == failed else ""),
+            f"{total[i]:.0f}",
+            f"{own.mean(dim=0)[i]:.0f}",
+            f"{total[i] - own.mean(dim=0)[i]:.0f}",
+            f"{after[i]:.0f}",
+        ]
+        for i in range(n)
+    ]
+    return [
+        (
+            f"Who pays it (`{shipped.name}`, {episodes} evaluation episodes, fields received "
+            "per episode by the requesting agent):"
+        ),
+        "",
+        *table(
+            [
+                "requester",
+                "C",
+                "own fields (j = i)",
+                "other agents' fields",
+                f"from t = {config.failure.time_s:g} s on",
+            ],
+            rows,
+        ),
+        "",
+        (
+            "The failed robot keeps requesting after its actuator stops (nothing tells it, and "
+            "its requests no longer change the outcome): the small penalty (lambda = 0.01 per "
+            "requested agent or field) has not taught it to stop within our training budget."
+        ),
+        "",
+    ]
+
+
 # ---- the page ------------------------------------------------------------------------------
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -531,6 +582,8 @@ def main(argv: list[str] | None = None) -> int:
         ),
         "",
     ]
+    if "pushing-event" in usable:
+        lines += cost_by_requester(usable["pushing-event"], pushing)
 
     # Transport.
     transport = configs["transport"]
