@@ -65,24 +65,32 @@ def header_stamp_ns(type_name: str, data: bytes) -> int:
     return stamp.sec * 10**9 + stamp.nanosec
 
 
-def recorded_decisions(path: str | Path) -> dict[tuple[int, int, int], np.ndarray]:
+def _recorded(path: str | Path, topic: str, key, value) -> dict:
+    """``{key(msg): value(msg)}`` of a recorded topic, the first message per key."""
     from mcap_ros2.reader import read_ros2_messages
 
     out = {}
-    for item in read_ros2_messages(str(path), topics=["/et/agent_steps"]):
-        m = item.ros_msg
-        out.setdefault((m.episode, m.step, m.agent), np.asarray(m.control, dtype=float))
+    for item in read_ros2_messages(str(path), topics=[topic]):
+        out.setdefault(key(item.ros_msg), value(item.ros_msg))
     return out
+
+
+def recorded_decisions(path: str | Path) -> dict[tuple[int, int, int], np.ndarray]:
+    return _recorded(
+        path,
+        "/et/agent_steps",
+        lambda m: (m.episode, m.step, m.agent),
+        lambda m: np.asarray(m.control, dtype=float),
+    )
 
 
 def recorded_broadcasts(path: str | Path) -> dict[tuple[int, int], np.ndarray]:
-    from mcap_ros2.reader import read_ros2_messages
-
-    out = {}
-    for item in read_ros2_messages(str(path), topics=["/et/broadcast"]):
-        m = item.ros_msg
-        out.setdefault((m.episode, m.step), np.asarray(m.values, dtype=float))
-    return out
+    return _recorded(
+        path,
+        "/et/broadcast",
+        lambda m: (m.episode, m.step),
+        lambda m: np.asarray(m.values, dtype=float),
+    )
 
 
 def replay(
@@ -224,12 +232,8 @@ def replay(
         graph.stop()
     diffs = [np.abs(decisions[k] - u).max() for k, u in recorded.items() if k in decisions]
     recorded_b = recorded_broadcasts(recording)
-    b_diffs = [np.abs(broadcasts[k] - b).max() for k, b in recorded_b.items() if k in broadcasts]
-    differing = sorted(
-        k
-        for k, b in recorded_b.items()
-        if k in broadcasts and np.abs(broadcasts[k] - b).max() > 1e-9
-    )
+    b_diffs = {k: np.abs(broadcasts[k] - b).max() for k, b in recorded_b.items() if k in broadcasts}
+    differing = sorted(k for k, d in b_diffs.items() if d > 1e-9)
     missing_keys = tuple(sorted(k for k in recorded if k not in decisions))
     return Comparison(
         steps_compared=len(diffs),
@@ -238,7 +242,7 @@ def replay(
         missing=sum(1 for k in recorded if k not in decisions),
         identical_fraction=float(np.mean([d < 1e-6 for d in diffs])) if diffs else 0.0,
         broadcasts_compared=len(b_diffs),
-        broadcast_max_abs_difference=float(max(b_diffs)) if b_diffs else float("nan"),
+        broadcast_max_abs_difference=float(max(b_diffs.values())) if b_diffs else float("nan"),
         first_broadcast_difference=differing[0] if differing else None,
         missing_keys=missing_keys[:10],
     )

@@ -82,8 +82,8 @@ def main() -> int:
             shutil.copy2(source / name, target / name)
         shutil.copy2(run / "log.csv", target / "log.csv")
         shipped_from = str(source)
+    exact_control_bounds_file(target)  # on disk: load_policy below reads the file
     metadata = json.loads((target / "policy.json").read_text())
-    exact_control_bounds(metadata)
     config = config_from_dict(metadata["task_config"])
     policy = load_policy(target, config)
     full = evaluate(policy, config, policy.comm_mode, args.episodes)
