@@ -67,6 +67,13 @@ class GraphOptions:
     team_spacing_m: float = 3.0
     agents_per_process: int = 1
     """Agent nodes per process (one executor); >1 keeps large graphs' process count modest."""
+    request_budget_s: float | None = None
+    """How long an agent waits for its field answer before acting on what it holds [s]. None:
+    0.05 in real time (a decision must fit the 0.25 s period), 1.0 in lockstep (the simulator
+    waits for every agent, so a loaded machine must not change the episode)."""
+    pose_reliability: str = "best_effort"
+    """Mocap pose QoS, simulator and servers alike: ``best_effort`` (what vrpn_mocap offers;
+    samples may be dropped under load) or ``reliable`` (none lost: lockstep = offline exactly)."""
     extra_sim_params: list[str] = field(default_factory=list)
 
 
@@ -133,6 +140,7 @@ class Graph:
             "failure": o.failure,
             "teams": o.teams,
             "team_spacing_m": o.team_spacing_m,
+            "pose_reliability": o.pose_reliability,
         }
         sim_args = [a for k, v in sim_params.items() for a in ("-p", f"{k}:={v}")]
         self.start_process(
@@ -156,7 +164,13 @@ class Graph:
             )
             self.start_process(
                 f"server{ns.replace('/', '_')}",
-                [executable("et_server", "server_node"), *common, *team_args],
+                [
+                    executable("et_server", "server_node"),
+                    *common,
+                    *team_args,
+                    "-p",
+                    f"pose_reliability:={o.pose_reliability}",
+                ],
             )
         if o.record:
             self.start_process(
@@ -169,6 +183,9 @@ class Graph:
                 ],
             )
         agents = [(team, i) for team in range(o.teams) for i in range(n)]
+        budget_s = o.request_budget_s
+        if budget_s is None:
+            budget_s = 1.0 if o.mode == "lockstep" else 0.05
         if o.agents_per_process <= 1:
             for team, i in agents:
                 robot = self.team_robots(team)[i] if o.teams > 1 else f"robot_{i}"
@@ -185,6 +202,8 @@ class Graph:
                         f"robot_name:={robot}",
                         "-p",
                         f"policy:={policy}",
+                        "-p",
+                        f"request_budget_s:={budget_s}",
                         "-r",
                         f"__node:=et_agent_{robot}",
                         *ns_args,
@@ -204,6 +223,8 @@ class Graph:
                         o.task,
                         "--policy",
                         policy,
+                        "--request-budget-s",
+                        str(budget_s),
                         *specs,
                     ],
                 )
@@ -269,6 +290,16 @@ class Graph:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             self.rclpy.spin_once(self.node, timeout_sec=min(0.05, max(end - time.monotonic(), 0)))
+
+    def log_warnings(self) -> list[str]:
+        """Every WARN/ERROR line the node processes logged (``<name>: <line>``), for a report
+        that says why a run degraded (a missed answer, a snapshot frozen without a pose)."""
+        lines = []
+        for name, log in self.logs.items():
+            if log.exists():
+                text = log.read_text(errors="replace").splitlines()
+                lines += [f"{name}: {ln}" for ln in text if "[WARN]" in ln or "[ERROR]" in ln]
+        return lines
 
     def failed_processes(self) -> dict[str, int]:
         return {
@@ -505,6 +536,12 @@ def main(argv: list[str] | None = None) -> int:
         help="goal [m] instead of the task's (the policy was trained for that)",
     )
     parser.add_argument("--agents-per-process", type=int, default=1)
+    parser.add_argument(
+        "--pose-reliability",
+        default="best_effort",
+        choices=("best_effort", "reliable"),
+        help="mocap pose QoS (reliable: no sample lost, lockstep = offline exactly)",
+    )
     args = parser.parse_args(argv)
 
     from et_core.policy import load_policy
@@ -531,6 +568,7 @@ def main(argv: list[str] | None = None) -> int:
         log_dir=str(out / "logs"),
         teams=args.teams,
         agents_per_process=args.agents_per_process,
+        pose_reliability=args.pose_reliability,
     )
     graph = Graph(options)
     reports: list[EpisodeReport] = []

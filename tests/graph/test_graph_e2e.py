@@ -12,6 +12,7 @@ from et_core.envs import make_env
 from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.rollout import run_episodes
+from mcap_ros2.reader import read_ros2_messages
 from run_graph import Graph, GraphOptions, executable, read_recording
 
 SEED = EVAL_SEED_BASE + 5
@@ -31,8 +32,9 @@ def graph(request, tmp_path, tiny_pushing_policy):
         log_dir=str(tmp_path / "logs"),
     )
     if getattr(request, "param", None) == "reliable_poses":
-        # A mocap stream with reliable QoS (some drivers offer it): nothing may be dropped.
-        options.extra_sim_params = ["-p", "pose_reliability:=reliable"]
+        # A mocap stream with reliable QoS (some drivers offer it), read reliably by the
+        # server: nothing may be dropped, however loaded the machine.
+        options.pose_reliability = "reliable"
     g = Graph(options)
     g.start()
     yield g
@@ -46,7 +48,16 @@ def test_one_episode_end_to_end_matches_offline_and_is_recorded(graph, tiny_push
     codes = graph.stop()
     assert all(code == 0 for code in codes.values()), codes
     offline = _offline(tiny_pushing_policy, SEED)
-    # Lockstep with exact mocap: the same episode as the batched simulator.
+    # Nothing degraded the run (a late answer, a frozen-without-pose snapshot would say so) ...
+    warnings = graph.log_warnings()
+    assert warnings == [], "\n".join(warnings[:20])
+    missed = [
+        (m.ros_msg.step, m.ros_msg.agent, m.ros_msg.missed_fields)
+        for m in read_ros2_messages(graph.options.record, topics=["/et/agent_steps"])
+        if m.ros_msg.missed_fields
+    ]
+    assert missed == []
+    # ... so lockstep with exact mocap is the same episode as the batched simulator.
     assert report.performance == pytest.approx(offline.performance.item(), abs=1e-3)
     assert report.comm_cost == int(offline.comm_cost.item())
     assert report.success == bool(offline.success.item())
@@ -203,7 +214,6 @@ def test_bad_input_is_rejected_and_the_graph_goes_on(graph, tiny_pushing_policy)
     assert recording["tick_steps"][-1] == (1, 150)
     server_log = graph.logs["server"].read_text()
     assert "non-finite pose" in server_log and "unknown requester id 9" in server_log
-    from mcap_ros2.reader import read_ros2_messages
 
     nan_recorded = sum(
         1
@@ -223,7 +233,10 @@ def test_bad_input_is_rejected_and_the_graph_goes_on(graph, tiny_pushing_policy)
     ("package", "node", "parameter", "message"),
     [
         ("et_server", "server_node", "pose_queue_depth:=0", "pose_queue_depth must be >= 1"),
+        ("et_server", "server_node", "pose_reliability:=reliabel", "pose_reliability must be"),
+        ("et_agent", "agent_node", "request_budget_s:=0.0", "request_budget_s must be > 0"),
         ("et_sim", "sim_node", "teams:=0", "parameter teams must be >= 1"),
+        ("et_sim", "sim_node", "pose_reliability:=besteffort", "pose_reliability must be"),
         ("et_sim", "sim_node", "task:=pushin", "unknown task 'pushin'"),
     ],
 )

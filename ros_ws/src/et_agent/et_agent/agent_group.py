@@ -27,6 +27,12 @@ def parse(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--task", default="pushing")
     parser.add_argument("--policy", required=True)
     parser.add_argument(
+        "--request-budget-s",
+        type=float,
+        default=0.05,
+        help="how long each agent waits for its field answer before acting [s]",
+    )
+    parser.add_argument(
         "--agent",
         action="append",
         required=True,
@@ -56,6 +62,7 @@ def main(args: list[str] | None = None) -> None:
                     Parameter("policy", value=options.policy),
                     Parameter("agent_index", value=int(index)),
                     Parameter("robot_name", value=robot),
+                    Parameter("request_budget_s", value=options.request_budget_s),
                 ],
             )
             nodes.append(node)

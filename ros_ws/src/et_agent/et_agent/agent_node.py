@@ -44,6 +44,9 @@ class AgentNode(Node):
         super().__init__(name, namespace=namespace, parameter_overrides=overrides or [])
         p = self.declare_parameter
         self.index = int(p("agent_index", 0).value)
+        self.request_budget_s = float(p("request_budget_s", 0.05).value)
+        if not self.request_budget_s > 0.0:
+            raise ValueError(f"request_budget_s must be > 0 s, got {self.request_budget_s}")
         self.config = load_task_config(p("task", "pushing").value)
         policy_dir = p("policy", "").value
         if not policy_dir:
@@ -53,7 +56,6 @@ class AgentNode(Node):
         self.logic = AgentLogic(self.index, self.config, policy, layout)
         n = self.config.num_agents
         self.robot_name = p("robot_name", f"robot_{self.index}").value
-        self.request_budget_s = float(p("request_budget_s", 0.05).value)
         self.stale_after_s = float(p("stale_after_s", 0.5).value)
         self.num_dims = layout.num_dims
         self.num_fields = layout.num_fields

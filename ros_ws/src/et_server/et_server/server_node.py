@@ -28,6 +28,10 @@ from et_server.server_logic import ObservationServer
 
 # Deep history: reliable KEEP_LAST drops what a slow reader (the recorder) has not acked.
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+POSE_RELIABILITY = {
+    "best_effort": ReliabilityPolicy.BEST_EFFORT,
+    "reliable": ReliabilityPolicy.RELIABLE,
+}
 
 
 def stamp_seconds(stamp) -> float:
@@ -73,9 +77,17 @@ class ServerNode(Node):
         depth = int(p("pose_queue_depth", 100).value)
         if depth < 1:
             raise ValueError(f"pose_queue_depth must be >= 1 sample, got {depth}")
+        # best_effort matches any publisher; reliable (only against a reliable publisher, e.g.
+        # the simulator with pose_reliability:=reliable) loses no sample, so a lockstep run is
+        # the offline episode exactly: a best-effort reader may drop samples under CPU load.
+        reliability = p("pose_reliability", "best_effort").value
+        if reliability not in POSE_RELIABILITY:
+            raise ValueError(
+                f"pose_reliability must be one of {list(POSE_RELIABILITY)}, got {reliability!r}"
+            )
         pose_qos = QoSProfile(
             depth=depth,
-            reliability=qos_profile_sensor_data.reliability,
+            reliability=POSE_RELIABILITY[reliability],
             durability=qos_profile_sensor_data.durability,
         )
         for name, topic in zip(bodies, pose_topics):

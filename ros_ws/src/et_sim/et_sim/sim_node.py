@@ -92,7 +92,12 @@ class SimNode(Node):
         robot_names = list(p("robot_names", [f"robot_{i}" for i in range(n)]).value)
         payload_name = p("payload_name", "payload").value
         self.publish_clock = bool(p("publish_clock", True).value)
-        best_effort = p("pose_reliability", "best_effort").value == "best_effort"
+        reliability = p("pose_reliability", "best_effort").value
+        if reliability not in ("best_effort", "reliable"):
+            raise ValueError(
+                f"pose_reliability must be one of ['best_effort', 'reliable'], got {reliability!r}"
+            )
+        best_effort = reliability == "best_effort"
         self.corruptor = PoseCorruptor(
             float(p("pose_noise_m", 0.0).value),
             float(p("pose_noise_rad", 0.0).value),
