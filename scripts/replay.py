@@ -125,6 +125,11 @@ def replay(
     graph.num_agents = n = graph.config.num_agents
     common = ["--ros-args", "-p", f"task:={task}"]
     server_args = [] if has_ticks else ["-p", "snapshot_trigger:=timer"]
+    # Lockstep: no deadline matters, so nothing may be lost or late (reliable poses, a 1 s
+    # answer budget); a timed replay keeps the deployment's best-effort poses and 50 ms budget.
+    if lockstep:
+        server_args += ["-p", "pose_reliability:=reliable"]
+    agent_args = ["-p", f"request_budget_s:={1.0 if lockstep else 0.05}"]
     graph.start_process("server", [executable("et_server", "server_node"), *common, *server_args])
     for i in range(n):
         graph.start_process(
@@ -138,13 +143,18 @@ def replay(
                 f"policy:={Path(policy).resolve()}",
                 "-p",
                 "dry_run:=true",
+                *agent_args,
                 "-r",
                 f"__node:=et_agent_{i}",
             ],
         )
     graph.init_ros()
     reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-    mocap = QoSProfile(depth=100, reliability=qos_profile_sensor_data.reliability)
+    mocap = (
+        reliable
+        if lockstep
+        else QoSProfile(depth=100, reliability=qos_profile_sensor_data.reliability)
+    )
     decisions: dict[tuple[int, int, int], np.ndarray] = {}
     graph.node.create_subscription(
         AgentStep,
@@ -172,7 +182,8 @@ def replay(
             graph.spin_for(0.1)
         for _, topic, type_name, _ in messages:
             if topic not in publishers:
-                # Poses as the simulator offers them: best effort, deep enough for a burst.
+                # Poses as the simulator offers them (best effort, deep enough for a burst), or
+                # reliable in lockstep.
                 qos = mocap if topic.startswith("/vrpn_mocap/") else reliable
                 publishers[topic] = graph.node.create_publisher(
                     message_class(type_name), topic, qos

@@ -23,6 +23,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -346,13 +347,29 @@ class Graph:
             self.spin_for(0.1)
         raise TimeoutError(f"graph not ready after {timeout_s} s; logs in {self.options.log_dir}")
 
-    def call(self, client, request, timeout_s: float = 10.0):
-        """Call a service asynchronously and spin until the answer (or ``timeout_s``)."""
+    def call(self, client, request, timeout_s: float = 10.0, resend_after_s: float | None = 2.0):
+        """Call a service asynchronously and spin until the answer (or ``timeout_s``).
+
+        Without an answer after ``resend_after_s`` the request is sent again: a service can
+        take a request before its reply writer has matched our reply reader (DDS discovery is
+        asymmetric) and then drop the reply (ros2/rmw_fastrtps#842), most often on a loaded
+        machine. Our services are safe to repeat: the simulator ignores a reset to the episode
+        and seed it is already running, a server reset or a goal set twice is set once, and a
+        repeated field request is refused, not charged twice. ``None`` sends once.
+        """
         future = client.call_async(request)
-        deadline = time.monotonic() + timeout_s
+        start = sent = time.monotonic()
         while not future.done():
-            if time.monotonic() > deadline:
-                raise TimeoutError(f"no answer from {client.srv_name}")
+            now = time.monotonic()
+            if now - start > timeout_s:
+                raise TimeoutError(f"no answer from {client.srv_name} within {timeout_s} s")
+            if resend_after_s is not None and now - sent > resend_after_s:
+                print(
+                    f"run_graph: no answer from {client.srv_name} after {resend_after_s} s: "
+                    "sending the request again",
+                    file=sys.stderr,
+                )
+                future, sent = client.call_async(request), now
             self.rclpy.spin_once(self.node, timeout_sec=0.05)
         return future.result()
 
@@ -362,8 +379,11 @@ class Graph:
         seed: int,
         timeout_s: float = 600.0,
         kill_at: tuple[str, int] | None = None,
+        on_step: Callable[[int], None] | None = None,
     ) -> EpisodeReport:
-        """Run one episode (every team); ``kill_at = (node, step)`` SIGKILLs a node mid-way.
+        """Run one episode (every team); ``kill_at = (node, step)`` SIGKILLs a node mid-way;
+        ``on_step(k)`` is called when the simulator's tick advances, with its newest step k
+        (once per step at most; steps that arrive together are passed once, the newest).
 
         Returns team 0's report; every team's is in ``self.team_reports[episode]``.
         """
@@ -374,12 +394,16 @@ class Graph:
             self.call(client, ResetEpisode.Request(seed=seed, episode=episode))
         self.call(self.sim_reset, ResetEpisode.Request(seed=seed, episode=episode))
         teams = range(self.options.teams)
+        seen_step = -1
         while not all((t, episode) in self.results for t in teams):
             if time.monotonic() - start > timeout_s:
                 raise TimeoutError(f"episode {episode} did not finish within {timeout_s} s")
             core = [name for name in self.failed_processes() if name.startswith(("sim", "server"))]
             if core:
                 raise RuntimeError(f"a core node died: {self.failed_processes()}")
+            if on_step and self.last_tick[0] == episode and self.last_tick[1] > seen_step:
+                seen_step = self.last_tick[1]
+                on_step(seen_step)
             if kill_at and self.last_tick == (episode, kill_at[1]):
                 print(f"run_graph: killing {kill_at[0]} at step {kill_at[1]}", file=sys.stderr)
                 self.kill(kill_at[0])

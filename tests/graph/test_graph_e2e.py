@@ -206,9 +206,22 @@ def test_bad_input_is_rejected_and_the_graph_goes_on(graph, tiny_pushing_policy)
         publisher.publish(nan_pose)
         graph.spin_for(0.1)
     graph.set_goal(2.0, 0.5)  # the goal service of simulator and server
-    report = graph.run_episode(1, SEED + 1)  # the graph still runs a whole episode
+    from et_interfaces.srv import ResetEpisode
+
+    repeated = []
+
+    def repeat_the_reset(step: int) -> None:
+        # What a caller does when the first answer was lost: ask again mid-episode.
+        if step >= 20 and not repeated:
+            request = ResetEpisode.Request(seed=SEED + 1, episode=1)
+            repeated.append(graph.call(graph.sim_reset, request).message)
+
+    # The graph still runs a whole episode, and the repeated reset does not restart it (agents
+    # that decided step 0 would ignore it again, and be declared lost).
+    report = graph.run_episode(1, SEED + 1, on_step=repeat_the_reset)
     codes = graph.stop()
     assert all(code == 0 for code in codes.values()), codes
+    assert len(repeated) == 1 and "already running" in repeated[0], repeated
     assert report.lost_agents == [] and report.comm_cost == report.fields_returned
     recording = read_recording(graph.options.record)
     assert recording["tick_steps"][-1] == (1, 150)

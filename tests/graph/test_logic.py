@@ -214,6 +214,17 @@ def test_simulation_failure_and_mocap_grid(pushing):
     assert len(stamps) == 6 and stamps[-1] == pytest.approx(10.05)
 
 
+def test_a_repeated_reset_is_recognised_until_the_episode_ends(pushing):
+    sim = PushingSimulation(pushing)
+    assert not sim.is_running(0, 7)  # nothing started yet
+    sim.reset(seed=7, episode=0, start_s=0.0)
+    assert sim.is_running(0, 7)
+    assert not sim.is_running(1, 7) and not sim.is_running(0, 8)  # another episode: restart
+    for _ in range(sim.steps_per_episode * sim.substeps):
+        sim.advance_substep(np.zeros((3, 2)))
+    assert sim.done and not sim.is_running(0, 7)  # ended: the same reset runs it again
+
+
 def test_goal_can_be_moved(pushing):
     world = PushingWorld(pushing)
     world.reset(0)

@@ -57,6 +57,16 @@ class Rig:
     """A robot-mode run with its stand-in rig and a console subscribing to commands."""
 
     def __init__(self, tmp_path: Path, seed: int, failure: str = "disabled", **changes) -> None:
+        self.rig = rig_config(**changes)
+        self.run = start(self.rig, tmp_path / "logs", str(tmp_path / "run.mcap"))
+        self.graph = self.run.graph
+        try:
+            self._start_rig(seed, failure)
+        except BaseException:
+            self.graph.stop()  # no node or ROS context left behind for the next test
+            raise
+
+    def _start_rig(self, seed: int, failure: str) -> None:
         from geometry_msgs.msg import PoseStamped, Twist
         from rclpy.qos import (
             DurabilityPolicy,
@@ -66,9 +76,7 @@ class Rig:
         )
         from std_msgs.msg import Bool
 
-        self.rig = rig_config(**changes)
-        self.run = start(self.rig, tmp_path / "logs", str(tmp_path / "run.mcap"))
-        g = self.graph = self.run.graph
+        g = self.graph
         g.start_process(
             "rig",
             [
@@ -125,9 +133,10 @@ class Rig:
 
         launch_nodes(self.run)
         wait_agents(self.run)
-        # Restart the rig's episode as the robot-mode episode starts, so that robot 1's failure
-        # (when enabled) comes 5 s into it, as in training.
-        self.graph.call(self.sim_reset, ResetEpisode.Request(seed=self.seed, episode=0))
+        # Restart the rig's episode (a new index: the same one would be taken for a repeated
+        # request) as the robot-mode episode starts, so that robot 1's failure (when enabled)
+        # comes 5 s into it, as in training.
+        self.graph.call(self.sim_reset, ResetEpisode.Request(seed=self.seed, episode=1))
         self.graph.call(self.graph.server_reset, ResetEpisode.Request(seed=0, episode=0))
 
     def commands_since(self, t: float) -> list[float]:

@@ -68,6 +68,11 @@ class PushingSimulation:
         poses = self.world.poses()
         self._before = self._after = (start_s, poses)
 
+    def is_running(self, episode: int, seed: int) -> bool:
+        """Episode ``episode`` with ``seed`` has started and not yet ended: a reset to it is a
+        repeated request, not a restart."""
+        return self.active and not self.done and (self.episode, self.seed) == (episode, seed)
+
     @property
     def steps_per_episode(self) -> int:
         return self.config.timing.episode_steps

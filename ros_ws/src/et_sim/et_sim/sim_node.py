@@ -267,6 +267,15 @@ class SimNode(Node):
 
     # ---- callbacks ------------------------------------------------------------------------
     def on_reset(self, request: ResetEpisode.Request, response: ResetEpisode.Response):
+        if self.sim.is_running(int(request.episode), int(request.seed)):
+            # A repeated request (its first answer lost in DDS service discovery, the caller
+            # asked again): restarting would replay step 0 to agents that have decided it.
+            response.success = True
+            response.message = (
+                f"episode {request.episode} (seed {request.seed}) is already running; "
+                "a new episode index restarts it"
+            )
+            return response
         period = self.sim.period
         start = (math.floor(self.sim_time / period + 1e-9) + 1) * period
         if not self.publish_clock:
