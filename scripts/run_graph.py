@@ -357,9 +357,9 @@ class Graph:
         and seed it is already running, a server reset or a goal set twice is set once, and a
         repeated field request is refused, not charged twice. ``None`` sends once.
         """
-        future = client.call_async(request)
+        futures = [client.call_async(request)]
         start = sent = time.monotonic()
-        while not future.done():
+        while not any(f.done() for f in futures):  # a slow first answer is as good as a later
             now = time.monotonic()
             if now - start > timeout_s:
                 raise TimeoutError(f"no answer from {client.srv_name} within {timeout_s} s")
@@ -369,9 +369,10 @@ class Graph:
                     "sending the request again",
                     file=sys.stderr,
                 )
-                future, sent = client.call_async(request), now
+                futures.append(client.call_async(request))
+                sent = now
             self.rclpy.spin_once(self.node, timeout_sec=0.05)
-        return future.result()
+        return next(f for f in futures if f.done()).result()
 
     def run_episode(
         self,

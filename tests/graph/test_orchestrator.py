@@ -1,0 +1,51 @@
+"""The orchestrator's service calls: a request that got no answer is sent again."""
+
+from __future__ import annotations
+
+import pytest
+from run_graph import Graph, GraphOptions
+
+
+@pytest.fixture
+def orchestrator(tmp_path):
+    """The orchestrator's own node only (no node processes), in its own loopback domain."""
+    graph = Graph(GraphOptions(log_dir=str(tmp_path)))
+    graph.init_ros()
+    yield graph
+    graph.stop()
+
+
+def _service_up_after(graph: Graph, name: str, delay_s: float, served: list) -> None:
+    from et_interfaces.srv import SetGoal
+
+    def serve(request, response):
+        served.append((request.x_m, request.y_m))
+        response.success, response.message = True, "set"
+        return response
+
+    def come_up() -> None:
+        timer.cancel()
+        graph.node.create_service(SetGoal, name, serve)
+
+    timer = graph.node.create_timer(delay_s, come_up)
+
+
+def test_a_request_without_an_answer_is_sent_again(orchestrator, capsys):
+    from et_interfaces.srv import SetGoal
+
+    request = SetGoal.Request(x_m=1.0, y_m=2.0)
+    # Sent once before the service exists, a request is lost: no answer, ever.
+    served_once: list = []
+    _service_up_after(orchestrator, "/orchestrator_test/once", 0.5, served_once)
+    client = orchestrator.node.create_client(SetGoal, "/orchestrator_test/once")
+    with pytest.raises(TimeoutError, match="no answer from /orchestrator_test/once"):
+        orchestrator.call(client, request, timeout_s=2.5, resend_after_s=None)
+    assert served_once == []
+    # Sent again after 0.5 s without an answer: answered once the service is up.
+    served: list = []
+    _service_up_after(orchestrator, "/orchestrator_test/again", 1.0, served)
+    client = orchestrator.node.create_client(SetGoal, "/orchestrator_test/again")
+    answer = orchestrator.call(client, request, timeout_s=10.0, resend_after_s=0.5)
+    assert answer.success and answer.message == "set"
+    assert served and all(goal == (1.0, 2.0) for goal in served)
+    assert "sending the request again" in capsys.readouterr().err
