@@ -263,3 +263,34 @@ def test_a_bad_parameter_is_named_and_the_node_exits_2(package, node, parameter,
     )
     assert result.returncode == 2, result.stderr[-2000:]
     assert message in result.stderr
+
+
+def test_two_teams_with_agents_sharing_a_process_each_play_their_offline_episode(
+    tmp_path, tiny_pushing_policy
+):
+    """The scaling layout of the benchmark: 2 teams of 3 in one world, 3 agent nodes per
+    process, a server per team; team t plays seed + t, exactly as offline."""
+    options = GraphOptions(
+        policy=str(tiny_pushing_policy),
+        log_dir=str(tmp_path / "logs"),
+        teams=2,
+        agents_per_process=3,
+        pose_reliability="reliable",
+    )
+    graph = Graph(options)
+    graph.start()
+    try:
+        graph.wait_ready()
+        graph.run_episode(0, SEED)
+        reports = graph.team_reports[0]
+    finally:
+        codes = graph.stop()
+    assert all(code == 0 for code in codes.values()), codes
+    assert sorted(codes) == ["agents_0", "agents_1", "server_team_0", "server_team_1", "sim"]
+    warnings = graph.log_warnings()
+    assert warnings == [], "\n".join(warnings[:20])
+    for team, report in enumerate(reports):
+        offline = _offline(tiny_pushing_policy, SEED + team)
+        assert report.seed == SEED + team and report.lost_agents == []
+        assert report.performance == pytest.approx(offline.performance.item(), abs=1e-3)
+        assert report.comm_cost == int(offline.comm_cost.item()) == report.fields_returned
