@@ -285,7 +285,17 @@ def cost_by_requester(shipped: Shipped, config: TaskConfig, episodes: int = 200)
     policy = load_policy(shipped.directory, config)
     env = make_env(config, episodes, comm_mode="event", dtype=torch.float64)
     seeds = range(EVAL_SEED_BASE, EVAL_SEED_BASE + episodes)
-    masks = torch.stack(run_episodes(env, policy, seeds, record=True).masks)  # (T, B, N, N, L)
+    actions: list[torch.Tensor] = []
+
+    def recording(obs: torch.Tensor, env_) -> torch.Tensor:
+        actions.append(policy(obs, env_))
+        return actions[-1]
+
+    masks = torch.stack(run_episodes(env, recording, seeds, record=True).masks)  # (T, B, N, N, L)
+    comm = torch.stack(actions)[..., env.control_dim :]  # (T, B, N, N + L) in [-1, 1]
+    saturated = (comm.abs() > 0.9).double().mean().item()
+    noise = json.loads((shipped.directory / "policy.json").read_text())["maddpg"]["comm_noise"]
+    flip = 0.5 * math.erfc(0.9 / (noise * math.sqrt(2)))  # P(noise < -0.9) at a +-0.9 output
     n = config.num_agents
     total = masks.sum(dim=(0, 3, 4)).double().mean(dim=0)  # (N,) by requester
     own = torch.stack([masks[:, :, i, i].sum(dim=(0, -1)) for i in range(n)], -1).double()
@@ -324,6 +334,14 @@ def cost_by_requester(shipped: Shipped, config: TaskConfig, episodes: int = 200)
             "The failed robot keeps requesting after its actuator stops (nothing tells it, and "
             "its requests no longer change the outcome): the small penalty (lambda = 0.01 per "
             "requested agent or field) has not taught it to stop within our training budget."
+        ),
+        "",
+        (
+            f"Why it is slow to learn: {saturated:.0%} of the communication inputs c, d the "
+            "actor outputs over these episodes have |a| > 0.9, where tanh's slope is below "
+            f"0.19, and exploration noise of std {noise:g} moves such an output across 0 with "
+            f"probability {flip:.1%} at most, so the critic rarely sees what dropping a request "
+            "would save."
         ),
         "",
     ]
