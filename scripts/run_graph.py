@@ -61,7 +61,9 @@ class GraphOptions:
     domain_id: int | None = None
     record: str | None = None
     log_dir: str = str(ROOT / "runs" / "graph" / "logs")
-    lockstep_timeout_s: float = 2.0
+    lockstep_timeout_s: float = 5.0
+    """Lockstep: an agent silent this long (wall) is declared lost; well above the 1 s answer
+    budget, so that only a dead agent, not a loaded machine, loses its robot."""
     failure: str = "config"
     teams: int = 1
     """Teams of N robots, each with its own payload and server, side by side in one world."""
@@ -187,6 +189,9 @@ class Graph:
         budget_s = o.request_budget_s
         if budget_s is None:
             budget_s = 1.0 if o.mode == "lockstep" else 0.05
+        # Lockstep: a step may take long on a loaded machine while the simulator waits; the
+        # agents' stale-broadcast stop (0.5 s, for real time) would only add noise there.
+        stale_s = o.lockstep_timeout_s if o.mode == "lockstep" else 0.5
         if o.agents_per_process <= 1:
             for team, i in agents:
                 robot = self.team_robots(team)[i] if o.teams > 1 else f"robot_{i}"
@@ -205,6 +210,8 @@ class Graph:
                         f"policy:={policy}",
                         "-p",
                         f"request_budget_s:={budget_s}",
+                        "-p",
+                        f"stale_after_s:={stale_s}",
                         "-r",
                         f"__node:=et_agent_{robot}",
                         *ns_args,
@@ -226,6 +233,8 @@ class Graph:
                         policy,
                         "--request-budget-s",
                         str(budget_s),
+                        "--stale-after-s",
+                        str(stale_s),
                         *specs,
                     ],
                 )

@@ -51,12 +51,10 @@ def test_one_episode_end_to_end_matches_offline_and_is_recorded(graph, tiny_push
     # Nothing degraded the run (a late answer, a frozen-without-pose snapshot would say so) ...
     warnings = graph.log_warnings()
     assert warnings == [], "\n".join(warnings[:20])
-    missed = [
-        (m.ros_msg.step, m.ros_msg.agent, m.ros_msg.missed_fields)
-        for m in read_ros2_messages(graph.options.record, topics=["/et/agent_steps"])
-        if m.ros_msg.missed_fields
+    decided = [
+        m.ros_msg for m in read_ros2_messages(graph.options.record, topics=["/et/agent_steps"])
     ]
-    assert missed == []
+    assert [(m.step, m.agent, m.missed_fields) for m in decided if m.missed_fields] == []
     # ... so lockstep with exact mocap is the same episode as the batched simulator.
     assert report.performance == pytest.approx(offline.performance.item(), abs=1e-3)
     assert report.comm_cost == int(offline.comm_cost.item())
@@ -69,7 +67,10 @@ def test_one_episode_end_to_end_matches_offline_and_is_recorded(graph, tiny_push
     steps = 150
     assert recording["tick_steps"] == [(0, k) for k in range(steps + 1)]
     assert counts["/et/broadcast"] >= steps  # re-sent when an agent has not asked yet
-    assert counts["/et/agent_steps"] == 3 * steps
+    # Every agent decided every step once (a decision may be re-sent while the sim waits).
+    assert sorted({(m.step, m.agent) for m in decided}) == [
+        (k, i) for k in range(steps) for i in range(3)
+    ]
     assert counts["/et/comm_events"] == 3 * steps
     assert counts["/et/episode_result"] == 1
     for robot in range(3):

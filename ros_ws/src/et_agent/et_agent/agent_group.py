@@ -33,6 +33,12 @@ def parse(argv: list[str]) -> argparse.Namespace:
         help="how long each agent waits for its field answer before acting [s]",
     )
     parser.add_argument(
+        "--stale-after-s",
+        type=float,
+        default=0.5,
+        help="stop the robot when no broadcast came for this long [s]",
+    )
+    parser.add_argument(
         "--agent",
         action="append",
         required=True,
@@ -63,6 +69,7 @@ def main(args: list[str] | None = None) -> None:
                     Parameter("agent_index", value=int(index)),
                     Parameter("robot_name", value=robot),
                     Parameter("request_budget_s", value=options.request_budget_s),
+                    Parameter("stale_after_s", value=options.stale_after_s),
                 ],
             )
             nodes.append(node)

@@ -77,6 +77,8 @@ class AgentNode(Node):
         self.pending = None  # (broadcast msg, future, received-at seconds, agent mask, field mask)
         self.pending_key: tuple[int, int] | None = None
         self.last_decided: tuple[int, int] | None = None
+        self.last_step_msg: AgentStep | None = None
+        self.pending_request: RequestFields.Request | None = None
         self.create_timer(0.005, self.check_pending, clock=self.steady)
         self.create_timer(0.1, self.watchdog, clock=self.steady)
         self.stopped = True
@@ -149,8 +151,14 @@ class AgentNode(Node):
 
     def on_broadcast(self, msg: PayloadBroadcast) -> None:
         key = (msg.episode, msg.step)
-        if key == self.last_decided or (self.pending is not None and key == self.pending_key):
-            return  # the server re-sent a step we already have
+        if key == self.last_decided:
+            # Re-sent because the simulator still waits: our decision may have been lost (a
+            # writer not yet matched to the simulator's reader). Send the same one again.
+            if self.last_step_msg is not None:
+                self.step_pub.publish(self.last_step_msg)
+            return
+        if self.pending is not None and key == self.pending_key:
+            return  # the server re-sent the step we are deciding
         if self.pending is not None:
             self.finish(answer=None)  # a new step arrived first: act on what we have
         self.last_broadcast_s = self.now_s()
@@ -163,13 +171,20 @@ class AgentNode(Node):
             agent_mask=agent_mask.tolist(),
             field_mask=field_mask.tolist(),
         )
-        future = self.client.call_async(request) if self.client.service_is_ready() else None
-        self.pending = (msg, future, self.now_s(), agent_mask, field_mask)
+        self.pending = (msg, None, self.now_s(), agent_mask, field_mask)
         self.pending_key = key
-        if future is not None:
-            future.add_done_callback(lambda f, m=msg: self.on_answer(m, f))
-        else:
-            self.get_logger().warning("field server not available", throttle_duration_sec=1.0)
+        self.pending_request = request
+        self.send_pending_request()
+
+    def send_pending_request(self) -> None:
+        """Send the pending step's request once the field server is available (the check
+        timer retries within the answer budget: right after start-up it may not be yet)."""
+        if not self.client.service_is_ready():
+            return
+        msg, _, received_at, agent_mask, field_mask = self.pending
+        future = self.client.call_async(self.pending_request)
+        self.pending = (msg, future, received_at, agent_mask, field_mask)
+        future.add_done_callback(lambda f, m=msg: self.on_answer(m, f))
 
     def on_answer(self, msg: PayloadBroadcast, future) -> None:
         if self.pending is None or self.pending[0] is not msg:
@@ -177,12 +192,19 @@ class AgentNode(Node):
         self.finish(answer=future.result())
 
     def check_pending(self) -> None:
-        if self.pending is not None and self.now_s() - self.pending[2] > self.request_budget_s:
+        if self.pending is None:
+            return
+        if self.now_s() - self.pending[2] > self.request_budget_s:
+            sent = self.pending[1] is not None
             self.get_logger().warning(
-                f"step {self.pending[0].step}: no answer within {self.request_budget_s * 1e3:.0f} ms",
+                f"step {self.pending[0].step}: "
+                + ("no answer" if sent else "field server not available")
+                + f" within {self.request_budget_s * 1e3:.0f} ms",
                 throttle_duration_sec=1.0,
             )
             self.finish(answer=None)
+        elif self.pending[1] is None:
+            self.send_pending_request()
 
     def finish(self, answer) -> None:
         msg, _, received_at, agent_mask, field_mask = self.pending
@@ -215,6 +237,7 @@ class AgentNode(Node):
         )
         step.header = msg.header
         self.step_pub.publish(step)
+        self.last_step_msg = step
 
     def watchdog(self) -> None:
         stale = (

@@ -200,7 +200,11 @@ class ServerNode(Node):
             return
         snap = self.logic.snapshot
         if snap is not None and snap.step == msg.step:
-            return  # a re-sent tick of a step already frozen
+            # The simulator re-sends a tick while it still waits for a decision: pass the
+            # broadcast on again, so that an agent whose decision was lost publishes it again.
+            if self.current is not None and self.current.step == msg.step:
+                self.broadcast_pub.publish(self.current)
+            return
         if self.pending is not None and self.pending.step == msg.step:
             return
         self.pending = msg
