@@ -295,3 +295,39 @@ def test_two_teams_with_agents_sharing_a_process_each_play_their_offline_episode
         assert report.seed == SEED + team and report.lost_agents == []
         assert report.performance == pytest.approx(offline.performance.item(), abs=1e-3)
         assert report.comm_cost == int(offline.comm_cost.item()) == report.fields_returned
+
+
+def test_a_re_sent_tick_brings_the_step_and_its_decisions_back(graph):
+    """The lockstep recovery of a lost decision, over DDS: the simulator re-sends the tick of
+    the step it waits on, the server passes its broadcast on again, and agents that decided
+    that step publish the same decision again."""
+    from et_interfaces.msg import AgentStep, PayloadBroadcast, StepTick
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    graph.wait_ready()
+    graph.run_episode(0, SEED)
+    reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    decisions, broadcasts = [], []
+    node = graph.node
+    node.create_subscription(AgentStep, "/et/agent_steps", decisions.append, reliable)
+    node.create_subscription(
+        PayloadBroadcast,
+        "/et/broadcast",
+        lambda m: broadcasts.append((m.episode, m.step)),
+        reliable,
+    )
+    tick_pub = node.create_publisher(StepTick, "/et/tick", reliable)
+    graph.spin_for(1.5)  # let the new endpoints match
+    assert decisions == [] and broadcasts == []  # the episode is over: all quiet
+    tick_pub.publish(StepTick(episode=0, step=149))  # the last step the agents decided
+    graph.spin_for(1.5)
+    assert (0, 149) in broadcasts
+    assert sorted(m.agent for m in decisions) == [0, 1, 2]
+    assert all((m.episode, m.step) == (0, 149) for m in decisions)
+    recorded = {}
+    graph.stop()
+    for item in read_ros2_messages(graph.options.record, topics=["/et/agent_steps"]):
+        m = item.ros_msg
+        recorded.setdefault((m.episode, m.step, m.agent), list(m.control))
+    for m in decisions:  # the same decision, not a new one
+        assert list(m.control) == recorded[(0, 149, m.agent)]
