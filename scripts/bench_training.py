@@ -26,21 +26,30 @@ from et_core.maddpg import MADDPG, MADDPGConfig, ReplayBuffer
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def update_rate(batch_size: int, repeats: int, threads: int, bf16: bool = False) -> float:
+def update_rate(
+    batch_size: int, repeats: int, threads: int, bf16: bool = False, **learning
+) -> float:
     """Median MADDPG updates/s; ``bf16``: under CPU autocast to bfloat16 (a measured lever,
-    not what the trainer uses: its effect on learning is untested)."""
+    not what the trainer uses: its effect on learning is untested); ``learning``: other
+    MADDPGConfig fields (e.g. the twin critics)."""
     torch.set_num_threads(threads)
     env = make_env("pushing", 1)
-    learner = MADDPG(
-        3, env.obs_dim, env.state_dim, env.action_dim, 2, MADDPGConfig(batch_size=batch_size)
+    config = MADDPGConfig(batch_size=batch_size, **learning)
+    learner = MADDPG(3, env.obs_dim, env.state_dim, env.action_dim, 2, config)
+    buffer = ReplayBuffer(
+        50_000,
+        3,
+        env.state_dim,
+        env.action_dim,
+        env.held_mask_shape,
+        env.observation_from_state,
     )
-    buffer = ReplayBuffer(50_000, 3, env.obs_dim, env.state_dim, env.action_dim)
     buffer.size = buffer.capacity
     generator = torch.Generator().manual_seed(0)
 
     def update() -> None:
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-            learner.update(buffer.sample(batch_size, generator))
+            learner.update(buffer.sample(batch_size, generator), generator)
 
     for _ in range(3):
         update()

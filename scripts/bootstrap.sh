@@ -49,7 +49,7 @@ export PATH="$VENV/bin:$PATH"
 unset PYTHONHOME
 
 # --- 2. Python packages -------------------------------------------------------------------
-REQ_FILES=(requirements/base.txt requirements/ros.txt requirements/dev.txt)
+REQ_FILES=(requirements/base.txt requirements/ros.txt requirements/dev.txt requirements/train.txt)
 req_hash="$(cat "${REQ_FILES[@]}" "$ROOT/scripts/bootstrap.sh" | sha256sum | cut -d' ' -f1)"
 
 if [[ "${ET_FORCE_PIP:-0}" == 1 || ! -f "$PIP_STAMP" || "$(cat "$PIP_STAMP")" != "$req_hash" ]]
@@ -75,12 +75,13 @@ https://download.pytorch.org/whl/cpu, or set ET_ALLOW_CUDA_TORCH=1."
     fi
 
     log "installing ${REQ_FILES[*]}"
-    # One resolver run over all three files, so the exact torch pin constrains every package
+    # One resolver run over all the files, so the exact torch pin constrains every package
     # that depends on torch (e.g. vmas) and the on-disk CPU wheel is used.
     # (-q; the grep drops pip's harmless per-package notes about the machine's local file://
     # indexes that do not carry a package.)
     "$VPY" -m pip install -q \
-        -r requirements/base.txt -r requirements/ros.txt -r requirements/dev.txt 2>&1 \
+        -r requirements/base.txt -r requirements/ros.txt -r requirements/dev.txt \
+        -r requirements/train.txt 2>&1 \
         | { grep -v -E "^WARNING: Location 'file://.*' is ignored" || true; }
     echo "$req_hash" > "$PIP_STAMP"
 else

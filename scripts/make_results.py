@@ -29,9 +29,8 @@ from et_core.config import TaskConfig, load_task_config
 from et_core.envs import make_env
 from et_core.evaluate import EVAL_SEED_BASE, EvalResult, evaluate
 from et_core.heuristics import heuristic_for
-from et_core.maddpg import MADDPGConfig
 from et_core.policy import METADATA_FILE, PolicyError, load_policy
-from et_core.train import MADDPG_CLI_FLAGS
+from et_core.train import maddpg_cli_args
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = (
@@ -50,9 +49,6 @@ PAPER_TRANSPORT = {
     "event": "E converges to almost the same value as high (Fig. 3); C almost 0 (Fig. 5)",
     "high": "reference: every field of every agent at every step",
 }
-# MADDPG settings the training CLI has no flag for: a policy trained with other values
-# cannot be reproduced from the command line alone.
-NO_CLI_FLAG = ("gamma", "hidden", "layers", "action_l2", "grad_clip")
 
 
 @dataclasses.dataclass
@@ -248,14 +244,8 @@ def train_command(shipped: Shipped) -> tuple[str, list[str]]:
         args.append("--compile-env")
     if train.get("task_overrides"):
         args += ["--task-overrides", json.dumps(train["task_overrides"])]
-    for key in MADDPG_CLI_FLAGS:
-        if key in maddpg:
-            args += [f"--{key.replace('_', '-')}", str(maddpg[key])]
+    args += maddpg_cli_args(maddpg)
     args.append("--no-progress")
-    defaults = dataclasses.asdict(MADDPGConfig())
-    for key in NO_CLI_FLAG:
-        if key in maddpg and maddpg[key] != defaults[key]:
-            notes.append(f"`{key}` = {maddpg[key]} differs from the default and has no CLI flag")
     stopped_by_clock = meta.get("episodes") != train.get("total_episodes")
     if str(meta.get("shipped_from", "")).endswith("policy-best"):
         notes.append(

@@ -63,6 +63,7 @@ def main() -> int:
     parser.add_argument("name")
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--final", action="store_true", help="ship the final, not the best")
+    parser.add_argument("--policies-dir", default=str(ROOT / "policies"), help="ship under here")
     parser.add_argument(
         "--seed-runs",
         nargs="*",
@@ -73,7 +74,7 @@ def main() -> int:
     args = parser.parse_args()
     torch.set_num_threads(1)
     run = Path(args.run_dir)
-    target = ROOT / "policies" / args.name
+    target = Path(args.policies_dir) / args.name
     target.mkdir(parents=True, exist_ok=True)
     source = policy_source(run, args.final)
     shipped_from = None

@@ -408,3 +408,163 @@ def test_make_results_smoke(tiny_runs, tmp_path):
     for name in ("transport-curves-performance.png", "transport-trajectories.png"):
         assert_png(out.parent / "img" / name)
         assert f"(img/{name})" in page
+
+
+# ---- the learner's additions: binary gate, twin critics, exact resume --------------------------
+LEARNING = MADDPGConfig(
+    batch_size=32,
+    buffer_size=2000,
+    hidden=16,
+    layers=2,
+    comm_gate="binary",
+    twin_critics=True,
+    target_noise=0.2,
+    policy_delay=2,
+)
+THROUGHPUT_COLUMNS = ("wall_s", "env_steps_per_s", "updates_per_s")
+
+
+def test_resumed_run_equals_uninterrupted_run(tmp_path):
+    """Stopped after 8 episodes and resumed to 16, a run ends where the uninterrupted one does:
+    same weights, optimisers, generators, replay buffer and log (the replay buffer and the
+    fractional update credit are part of the checkpoint)."""
+    config = tiny_config(total_episodes=16, updates_per_step=0.5, maddpg=LEARNING)
+    straight = Trainer(config, tmp_path / "straight")
+    straight.train(progress=False)
+
+    Trainer(dataclasses.replace(config, total_episodes=8), tmp_path / "resumed").train(
+        progress=False
+    )
+    resumed = Trainer(config, tmp_path / "resumed")
+    resumed.load_checkpoint(tmp_path / "resumed" / "checkpoint.pt")
+    # Updates start once 40 transitions are stored (the 10th step): 11 steps x 0.5 by episode 8.
+    assert resumed.buffer.size == 80 and resumed.learner.updates == 5
+    resumed.train(progress=False)
+
+    assert straight.learner.updates == 15  # 31 steps with updates x 0.5, rounded down
+    assert_same(resumed.learner.state_dict(), straight.learner.state_dict(), "learner")
+    assert_same(resumed.buffer.state_dict(), straight.buffer.state_dict(), "buffer")
+    for name in ("noise_generator", "sample_generator", "update_generator"):
+        assert_same(getattr(resumed, name).get_state(), getattr(straight, name).get_state(), name)
+
+    def comparable(rows):
+        return [{k: v for k, v in r.items() if k not in THROUGHPUT_COLUMNS} for r in rows]
+
+    log_straight = read_rows(tmp_path / "straight" / "log.csv")
+    log_resumed = read_rows(tmp_path / "resumed" / "log.csv")
+    assert len(log_straight) == 4
+    assert comparable(log_resumed) == comparable(log_straight)
+
+
+def test_checkpoint_without_replay_buffer_is_refused(tmp_path):
+    trainer = Trainer(tiny_config(total_episodes=4), tmp_path)
+    trainer.train(progress=False)
+    state = torch.load(tmp_path / "checkpoint.pt", weights_only=False)
+    del state["buffer"]
+    torch.save(state, tmp_path / "old.pt")
+    with pytest.raises(ValueError, match="no replay buffer"):
+        Trainer(tiny_config(total_episodes=8), tmp_path).load_checkpoint(tmp_path / "old.pt")
+
+
+def test_log_reports_throughput_and_replay_ratio(tmp_path):
+    config = tiny_config(total_episodes=12, updates_per_step=2.0)
+    trainer = Trainer(config, tmp_path)
+    trainer.train(progress=False)
+    rows = read_rows(tmp_path / "log.csv")
+    assert all(float(r["env_steps_per_s"]) > 0 for r in rows)
+    assert float(rows[0]["updates_per_s"]) > 0  # updates start within the first batch
+    # Updates from the 10th of 30 steps (40 transitions stored), 2 per step: 42 updates of 32
+    # samples over 120 transitions.
+    assert trainer.learner.updates == 42
+    assert float(rows[-1]["replay_ratio"]) == pytest.approx(32 * 42 / 120, abs=1e-3)
+
+
+def test_replay_buffer_rebuilds_the_observations_exactly():
+    from et_core.envs import make_env
+    from et_core.maddpg import ReplayBuffer
+
+    config = load_task_config("pushing", {"timing.episode_steps": 30})
+    env = make_env(config, 3, comm_mode="event")
+    buffer = ReplayBuffer(
+        200, 3, env.state_dim, env.action_dim, env.held_mask_shape, env.observation_from_state
+    )
+    generator = torch.Generator().manual_seed(0)
+    obs = env.reset([0, 1, 2])
+    seen = []
+    for _ in range(30):
+        actions = torch.rand(3, 3, env.action_dim, generator=generator) * 2 - 1
+        state, mask = env.full_state(), env.held_mask
+        result = env.step(actions)
+        buffer.add(state, mask, actions, result.reward, env.full_state(), env.held_mask, 0.99)
+        seen.append((obs, result.obs))
+        obs = result.obs
+    assert bool((torch.stack([m for _, m in seen]) == -1).any())  # some fields masked
+    everything = {k: t[:90] for k, t in buffer.tensors.items()}
+    rebuilt = env.observation_from_state(everything["state"], everything["mask"])
+    rebuilt_next = env.observation_from_state(everything["next_state"], everything["next_mask"])
+    assert torch.equal(rebuilt, torch.cat([o for o, _ in seen]))
+    assert torch.equal(rebuilt_next, torch.cat([n for _, n in seen]))
+
+
+def test_binary_gate_samples_requests_with_the_logits_probability():
+    from et_core.maddpg import sample_gate
+
+    logits = torch.tensor([-3.0, 0.0, 2.0]).repeat(20_000, 1).requires_grad_()
+    sample = sample_gate(logits, torch.Generator().manual_seed(1))
+    assert set(sample.detach().unique().tolist()) == {-1.0, 1.0}
+    rate = (sample > 0).float().mean(dim=0)
+    assert torch.allclose(rate, torch.sigmoid(logits[0].detach()), atol=0.01)
+    sample.sum().backward()  # straight-through: the relaxed sample's gradient reaches the logits
+    assert bool((logits.grad > 0).all())
+
+
+def test_binary_gate_leaves_the_run_time_policy_eqs_2_to_4():
+    """Trained with sampled requests, the deterministic policy requests exactly where its logit
+    is positive: w = [c > 0], z = [d > 0] of eqs. (2)-(3), masking as eq. (4)."""
+    from et_core.comm import receive_mask
+    from et_core.envs import make_env
+    from et_core.maddpg import MADDPG
+
+    env = make_env(load_task_config("pushing"), 64, comm_mode="event")
+    torch.manual_seed(0)
+    learner = MADDPG(3, env.obs_dim, env.state_dim, env.action_dim, 2, LEARNING)
+    obs = env.reset(list(range(64)))
+    logits = learner.actor.logits(obs).detach()
+    actions = learner.act(obs, explore=False)
+    c, d = env.split_comm(actions)
+    expected = receive_mask(logits[..., 2:5], logits[..., 5:])
+    assert torch.equal(receive_mask(c, d), expected)
+    assert 0 < int(expected.sum()) < expected.numel()  # both decisions occur
+    explored = learner.act(obs, torch.Generator().manual_seed(0), explore=True)
+    assert set(explored[..., 2:].unique().tolist()) == {-1.0, 1.0}  # sampled, binary
+    env.step(to_env(actions, env))
+    assert torch.equal(env.held_mask, expected)
+
+
+def to_env(policy_actions, env):
+    from et_core.policy import to_env_actions
+
+    return to_env_actions(policy_actions, env)
+
+
+def test_n_step_returns_in_the_buffer(tmp_path):
+    """3-step targets: the stored return of step t is r_t + g r_t+1 + g^2 r_t+2 with g^3 on the
+    value of s_t+3, truncated (and not bootstrapped) where the 10-step episode ends."""
+    random_only = {"learning_starts": 10**6, "eval_every_episodes": 0, "total_episodes": 4}
+    one = Trainer(tiny_config(**random_only), tmp_path / "one")
+    one.train(progress=False)
+    three_step = dataclasses.replace(LEARNING, n_step=3, gamma=0.9)
+    three = Trainer(tiny_config(**random_only, maddpg=three_step), tmp_path / "three")
+    three.train(progress=False)
+    b, steps = 4, 10
+    r = one.buffer.tensors["rewards"][: b * steps].view(steps, b, -1)
+    states = one.buffer.tensors["state"][: b * steps].view(steps, b, -1)
+    final = one.buffer.tensors["next_state"][b * (steps - 1) : b * steps]
+    states = torch.cat([states, final.unsqueeze(0)])  # s_0 .. s_10
+    got = {k: t[: b * steps].view(steps, b, *t.shape[1:]) for k, t in three.buffer.tensors.items()}
+    for t in range(steps):
+        expected = sum(0.9**k * r[t + k] for k in range(min(3, steps - t)))
+        assert torch.allclose(got["rewards"][t], expected, atol=1e-6), t
+        bootstrap = t + 3 < steps  # s_t+3 is not the end of the episode
+        assert got["discounts"][t].tolist() == [pytest.approx(0.9**3 if bootstrap else 0.0)] * b
+        assert torch.equal(got["next_state"][t], states[min(t + 3, steps)]), t

@@ -34,9 +34,13 @@ class BatchedMLP(nn.Module):
                 nn.Parameter(torch.empty(num_nets, 1, fan_out).uniform_(-bound, bound))
             )
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor, nets: int | None = None) -> torch.Tensor:
+        """``x (K, B, in) -> (K, B, out)`` through the first ``K = nets`` networks (all by
+        default); a twin critic's actor step evaluates only its first head this way."""
         last = len(self.weights) - 1
         for index, (weight, bias) in enumerate(zip(self.weights, self.biases)):
+            if nets is not None:
+                weight, bias = weight[:nets], bias[:nets]
             x = torch.baddbmm(bias, x, weight)
             if index < last:
                 x = torch.relu(x)
@@ -59,7 +63,13 @@ class Actor(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """``obs (B, N, obs_dim) -> actions (B, N, action_dim)`` in [-1, 1]."""
-        return torch.tanh(self.body(obs.transpose(0, 1))).transpose(0, 1)
+        return torch.tanh(self.logits(obs))
+
+    def logits(self, obs: torch.Tensor) -> torch.Tensor:
+        """``obs (B, N, obs_dim) -> (B, N, action_dim)`` before the tanh. A communication
+        output requests (``> 0``) exactly when its logit is positive; the trainer's binary gate
+        samples requests from these logits (P(request) = sigmoid(logit))."""
+        return self.body(obs.transpose(0, 1)).transpose(0, 1)
 
     def forward_agent(self, agent: int, obs: torch.Tensor) -> torch.Tensor:
         """Agent ``agent``'s network alone: ``obs (B, obs_dim) -> (B, action_dim)`` (on a robot)."""
@@ -73,7 +83,8 @@ class Actor(nn.Module):
 
 
 class Critic(nn.Module):
-    """Centralised critics, one per agent: ``(state, all actions) -> Q_i`` (linear output)."""
+    """Centralised critics: ``heads`` per agent (2 for clipped double Q, as in TD3/MATD3), each
+    ``(state, all actions) -> Q_i`` with a linear output. Net ``h * N + i`` is head h of agent i."""
 
     def __init__(
         self,
@@ -82,15 +93,23 @@ class Critic(nn.Module):
         joint_action_dim: int,
         hidden: int = 64,
         layers: int = 4,
+        heads: int = 1,
     ) -> None:
         super().__init__()
-        self.num_agents = num_agents
-        self.body = BatchedMLP(num_agents, state_dim + joint_action_dim, 1, hidden, layers)
+        self.num_agents, self.heads = num_agents, heads
+        self.body = BatchedMLP(heads * num_agents, state_dim + joint_action_dim, 1, hidden, layers)
 
-    def forward(self, state: torch.Tensor, joint_actions: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self, state: torch.Tensor, joint_actions: torch.Tensor, heads: int | None = None
+    ) -> torch.Tensor:
         """``state (N, B, S)``, ``joint_actions (N, B, N*A)`` (critic i's own view of the joint
-        action) ``-> Q (N, B)``."""
-        return self.body(torch.cat([state, joint_actions], dim=-1)).squeeze(-1)
+        action) ``-> Q (H, N, B)`` for the first ``H = heads`` heads (all by default)."""
+        heads = self.heads if heads is None else heads
+        x = torch.cat([state, joint_actions], dim=-1)
+        if heads > 1:
+            x = x.repeat(heads, 1, 1)
+        q = self.body(x, nets=heads * self.num_agents).squeeze(-1)
+        return q.view(heads, self.num_agents, -1)
 
 
 def scale_control(

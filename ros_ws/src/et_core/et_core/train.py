@@ -3,11 +3,14 @@
     python -m et_core.train --task pushing --comm-mode event --seed 0 --out runs/pushing-event-s0
 
 B episodes run in parallel in lockstep; every env step adds B transitions and runs
-``updates_per_step`` MADDPG updates. A run writes ``log.csv`` (one row per batch of episodes),
-``checkpoint.pt`` (resumable with ``--resume``) and, at the end, a policy directory ``policy/``.
+``updates_per_step`` MADDPG updates on average (a fraction runs one update every few steps), so
+the replay ratio (minibatch x updates / new transitions) is ``batch_size * updates_per_step / B``.
+A run writes ``log.csv`` (one row per batch of episodes, with env-steps/s, updates/s and the
+replay ratio), ``checkpoint.pt`` (the replay buffer included: ``--resume`` continues the run
+exactly as if it had not stopped) and, at the end, a policy directory ``policy/``.
 Everything random comes from ``--seed``: network initialisation (torch's global generator,
-seeded once), exploration noise and replay sampling (their own generators), and the episodes
-(seeds ``seed * TRAIN_SEED_STRIDE + episode index``).
+seeded once), exploration noise, replay sampling and the update's own draws (their own
+generators), and the episodes (seeds ``seed * TRAIN_SEED_STRIDE + episode index``).
 """
 
 from __future__ import annotations
@@ -15,9 +18,12 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import itertools
 import json
 import subprocess
 import time
+from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,6 +36,9 @@ from et_core.envs import make_env
 from et_core.evaluate import TRAIN_SEED_STRIDE, VALIDATION_SEED_BASE, EvalResult, evaluate
 from et_core.maddpg import MADDPG, MADDPGConfig, ReplayBuffer
 from et_core.policy import LoadedPolicy, policy_action_dim, save_policy, to_env_actions
+
+UPDATE_SEED_OFFSET = 1_000_003
+"""The update generator's seed is this plus the run seed."""
 
 LOG_COLUMNS = (
     "episodes",
@@ -44,6 +53,9 @@ LOG_COLUMNS = (
     "eval_success",
     "critic_loss",
     "actor_loss",
+    "env_steps_per_s",
+    "updates_per_s",
+    "replay_ratio",
 )
 
 
@@ -63,8 +75,9 @@ class TrainConfig:
     """Training budget in episodes."""
     max_wall_s: float = 0.0
     """Stop after this many seconds of training (0: no limit)."""
-    updates_per_step: int = 1
-    """MADDPG updates per parallel env step (each step adds num_envs transitions)."""
+    updates_per_step: float = 1.0
+    """MADDPG updates per parallel env step on average (each step adds num_envs transitions;
+    0.5 = one update every other step)."""
     learning_starts: int = 20_000
     """Transitions collected with random actions before the first update."""
     eval_every_episodes: int = 2_000
@@ -147,10 +160,20 @@ class Trainer:
             config.maddpg,
         )
         self.buffer = ReplayBuffer(
-            config.maddpg.buffer_size, env.num_agents, env.obs_dim, env.state_dim, self.action_dim
+            config.maddpg.buffer_size,
+            env.num_agents,
+            env.state_dim,
+            self.action_dim,
+            tuple(env.held_mask_shape),
+            env.observation_from_state,
         )
         self.noise_generator = torch.Generator().manual_seed(config.seed * 2 + 1)
         self.sample_generator = torch.Generator().manual_seed(config.seed * 2 + 2)
+        # Target smoothing noise and gate samples of the update; odd/even streams above, so this
+        # one is offset far beyond any run's seed.
+        self.update_generator = torch.Generator().manual_seed(UPDATE_SEED_OFFSET + config.seed)
+        self.update_credit = 0.0
+        """Fractional updates owed (``updates_per_step`` < 1 runs one every few steps)."""
         self.episodes = 0
         self.env_steps = 0
         self.wall_s = 0.0
@@ -164,7 +187,8 @@ class Trainer:
         cfg, env = self.config, self.env
         seeds = [cfg.seed * TRAIN_SEED_STRIDE + self.episodes + b for b in range(cfg.num_envs)]
         obs = env.reset(seeds)
-        state = env.full_state()
+        state, mask = env.full_state(), env.held_mask
+        pending: deque = deque()  # the last n steps, not yet stored
         done = False
         while not done:
             if self.buffer.size < cfg.learning_starts:
@@ -181,21 +205,43 @@ class Trainer:
             else:
                 actions = self.learner.act(obs, self.noise_generator, explore=True)
             result = env.step(to_env_actions(actions, env))
-            next_state = env.full_state()
+            next_state, next_mask = env.full_state(), env.held_mask
             done = result.done
-            self.buffer.add(obs, state, actions, result.reward, result.obs, next_state, done)
-            obs, state = result.obs, next_state
+            pending.append((state, mask, actions, result.reward))
+            self._store_returns(pending, next_state, next_mask, done)
+            obs, state, mask = result.obs, next_state, next_mask
             self.env_steps += env.batch_size
             if self.buffer.size >= cfg.learning_starts:
-                for _ in range(cfg.updates_per_step):
+                self.update_credit += cfg.updates_per_step
+                while self.update_credit >= 1.0:
+                    self.update_credit -= 1.0
                     batch = self.buffer.sample(cfg.maddpg.batch_size, self.sample_generator)
-                    self.losses = self.learner.update(batch)
+                    self.losses = self.learner.update(batch, self.update_generator)
         self.episodes += env.batch_size
         return {
             "train_performance": env.episode_performance.mean().item(),
             "train_comm_cost": env.episode_comm_cost.double().mean().item(),
             "train_success": env.success().float().mean().item(),
         }
+
+    def _store_returns(
+        self, pending: deque, next_state: torch.Tensor, next_mask: torch.Tensor, done: bool
+    ) -> None:
+        """Store the oldest pending step once its n-step return is known (all of them, with
+        truncated returns, at the episode's end). ``pending`` holds ``(state, mask, actions,
+        reward)`` of consecutive steps; ``next_state``/``next_mask`` follow the newest."""
+        n, gamma = self.config.maddpg.n_step, self.config.maddpg.gamma
+        while len(pending) == n or (done and pending):
+            state, mask, actions, _ = pending[0]
+            ret = sum(gamma**k * step[3] for k, step in enumerate(pending))
+            discount = 0.0 if done else gamma ** len(pending)
+            self.buffer.add(state, mask, actions, ret, next_state, next_mask, discount)
+            pending.popleft()
+
+    def replay_ratio(self) -> float:
+        """Minibatch samples drawn per transition collected so far (each transition is replayed
+        this many times on average)."""
+        return self.config.maddpg.batch_size * self.learner.updates / max(self.env_steps, 1)
 
     def policy(self) -> LoadedPolicy:
         """The current deterministic policy."""
@@ -236,7 +282,11 @@ class Trainer:
                 "best_score": self.best_score,
                 "noise_generator": self.noise_generator.get_state(),
                 "sample_generator": self.sample_generator.get_state(),
+                "update_generator": self.update_generator.get_state(),
+                "update_credit": self.update_credit,
+                "losses": self.losses,
                 "torch_rng": torch.get_rng_state(),
+                "buffer": self.buffer.state_dict(),
             },
             path.with_suffix(".tmp"),
         )
@@ -244,12 +294,21 @@ class Trainer:
         return path
 
     def load_checkpoint(self, path: str | Path) -> None:
-        """Restore parameters, optimisers, counters and generators. The replay buffer is not
-        checkpointed (up to 2.8 GB): a resumed run refills it before updating again."""
+        """Restore parameters, optimisers, counters, generators and the replay buffer: the
+        resumed run continues exactly as the uninterrupted one would have."""
         state = torch.load(path, map_location="cpu", weights_only=False)
         saved = state["train_config"]
         current = dataclasses.asdict(self.config)
-        for key in ("task", "comm_mode", "seed", "num_envs", "task_overrides", "maddpg"):
+        for key in (
+            "task",
+            "comm_mode",
+            "seed",
+            "num_envs",
+            "updates_per_step",
+            "learning_starts",
+            "task_overrides",
+            "maddpg",
+        ):
             if saved[key] != current[key]:
                 raise ValueError(
                     f"checkpoint {path}: {key} is {saved[key]!r}, run has "
@@ -262,6 +321,14 @@ class Trainer:
         self.noise_generator.set_state(state["noise_generator"])
         self.sample_generator.set_state(state["sample_generator"])
         torch.set_rng_state(state["torch_rng"])
+        if "buffer" not in state:
+            raise ValueError(
+                f"checkpoint {path} has no replay buffer (written by an older trainer)"
+            )
+        self.buffer.load_state_dict(state["buffer"])
+        self.update_generator.set_state(state["update_generator"])
+        self.update_credit = state["update_credit"]
+        self.losses = state["losses"]
 
     def export_policy(self, eval_result: EvalResult | None, directory: str = "policy") -> Path:
         cfg = self.config
@@ -288,7 +355,11 @@ class Trainer:
         )
 
     # ---- the loop ------------------------------------------------------------------------
-    def train(self, progress: bool = True) -> Path:
+    def train(
+        self, progress: bool = True, on_row: Callable[[dict[str, Any]], None] | None = None
+    ) -> Path:
+        """Run to the budget; ``on_row`` gets every log row as it is written (e.g. Ray Tune's
+        ``report``)."""
         cfg = self.config
         log_path = self.out_dir / "log.csv"
         new_log = not log_path.exists() or self.episodes == 0
@@ -316,8 +387,10 @@ class Trainer:
                 if cfg.max_wall_s and self.wall_s >= cfg.max_wall_s:
                     break
                 start = time.perf_counter()
+                steps_before, updates_before = self.env_steps, self.learner.updates
                 metrics = self.run_batch()
-                self.wall_s += time.perf_counter() - start
+                batch_wall_s = time.perf_counter() - start
+                self.wall_s += batch_wall_s
                 row = {
                     "episodes": self.episodes,
                     "env_steps": self.env_steps,
@@ -325,6 +398,11 @@ class Trainer:
                     "wall_s": round(self.wall_s, 2),
                     **metrics,
                     **{k: self.losses.get(k) for k in ("critic_loss", "actor_loss")},
+                    "env_steps_per_s": round((self.env_steps - steps_before) / batch_wall_s, 1),
+                    "updates_per_s": round(
+                        (self.learner.updates - updates_before) / batch_wall_s, 2
+                    ),
+                    "replay_ratio": round(self.replay_ratio(), 3),
                 }
                 if (
                     cfg.eval_every_episodes
@@ -339,13 +417,17 @@ class Trainer:
                     self._keep_if_best(self.last_eval)
                 writer.writerow(row)
                 log_file.flush()
+                if on_row is not None:
+                    on_row(row)
                 if cfg.checkpoint_every_episodes and (
                     self.episodes % cfg.checkpoint_every_episodes < cfg.num_envs
                 ):
                     self.save_checkpoint()
                 bar.update(cfg.num_envs)
                 bar.set_postfix(
-                    sps=f"{self.env_steps / max(self.wall_s, 1e-9):,.0f}",
+                    sps=f"{row['env_steps_per_s']:,.0f}",
+                    ups=f"{row['updates_per_s']:.1f}",
+                    rr=f"{row['replay_ratio']:.1f}",
                     succ=f"{metrics['train_success']:.2f}",
                     E=f"{metrics['train_performance']:.1f}",
                     C=f"{metrics['train_comm_cost']:.0f}",
@@ -366,17 +448,60 @@ class Trainer:
         return self.export_policy(final)
 
 
-MADDPG_CLI_FLAGS = (
-    "batch_size",
-    "buffer_size",
-    "actor_lr",
-    "critic_lr",
-    "tau",
-    "control_noise",
-    "comm_noise",
-    "reward_scale",
-)
-"""MADDPGConfig fields the training CLI sets with ``--<field-with-dashes>``."""
+MADDPG_CLI_FLAGS = tuple(f.name for f in dataclasses.fields(MADDPGConfig))
+"""MADDPGConfig fields the training CLI sets with ``--<field-with-dashes>`` (all of them; the
+flags are generated from the dataclass, so its defaults and docstrings exist once)."""
+
+
+def maddpg_cli_args(maddpg: dict[str, Any]) -> list[str]:
+    """The CLI flags that reproduce a recorded ``MADDPGConfig`` (as in ``policy.json``)."""
+    args: list[str] = []
+    for name in MADDPG_CLI_FLAGS:
+        if name not in maddpg:
+            continue
+        flag = name.replace("_", "-")
+        value = maddpg[name]
+        if isinstance(value, bool):
+            args.append(f"--{flag}" if value else f"--no-{flag}")
+        else:
+            args += [f"--{flag}", str(value)]
+    return args
+
+
+def _add_maddpg_flags(parser: argparse.ArgumentParser) -> None:
+    """One flag per MADDPGConfig field; unset flags keep the task's default (``task_defaults``)
+    or the dataclass default."""
+    docs = _field_docs(MADDPGConfig)
+    group = parser.add_argument_group("learning (MADDPGConfig)")
+    for f in dataclasses.fields(MADDPGConfig):
+        flag = "--" + f.name.replace("_", "-")
+        help_text = f"{docs.get(f.name, '')} (default {f.default})".replace("%", "%%")
+        if isinstance(f.default, bool):
+            group.add_argument(
+                flag, action=argparse.BooleanOptionalAction, default=None, help=help_text
+            )
+        else:
+            group.add_argument(flag, type=type(f.default), default=None, help=help_text)
+
+
+def _field_docs(cls: type) -> dict[str, str]:
+    """Field docstrings (the string literal after each field) of a dataclass, by name."""
+    import ast
+    import inspect
+
+    tree = ast.parse(inspect.getsource(cls))
+    body = tree.body[0].body  # type: ignore[attr-defined]
+    docs = {}
+    for node, following in itertools.pairwise(body):
+        if (
+            isinstance(node, ast.AnnAssign)
+            and isinstance(node.target, ast.Name)
+            and isinstance(following, ast.Expr)
+            and isinstance(following.value, ast.Constant)
+            and isinstance(following.value.value, str)
+        ):
+            docs[node.target.id] = " ".join(following.value.value.split())
+    return docs
 
 
 def build_config(args: argparse.Namespace) -> TrainConfig:
@@ -387,7 +512,12 @@ def build_config(args: argparse.Namespace) -> TrainConfig:
         value = getattr(args, name)
         if value is not None:
             maddpg_kwargs[name] = value
-    overrides = json.loads(args.task_overrides) if args.task_overrides else {}
+    try:
+        overrides = json.loads(args.task_overrides) if args.task_overrides else {}
+    except json.JSONDecodeError as error:
+        raise ValueError(f"--task-overrides is not JSON ({error}): {args.task_overrides}") from None
+    if not isinstance(overrides, dict):
+        raise ValueError(f"--task-overrides must be a JSON object, got {args.task_overrides}")
     return TrainConfig(
         task=args.task,
         comm_mode=args.comm_mode,
@@ -408,39 +538,69 @@ def build_config(args: argparse.Namespace) -> TrainConfig:
     )
 
 
-def main(argv: list[str] | None = None) -> int:
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    """The training CLI: ``--recipe NAME`` first expands to that recipe's flags (later flags
+    win); every default is the dataclasses' (``TrainConfig``, ``MADDPGConfig``).
+    Raises ValueError for an unknown recipe."""
+    from et_core.recipes import recipe_args
+
+    recipe = argparse.ArgumentParser(add_help=False)
+    recipe.add_argument("--recipe", default=None)
+    known, rest = recipe.parse_known_args(argv)
+    if known.recipe is not None:
+        rest = recipe_args(known.recipe) + rest
+    d = TrainConfig()
     parser = argparse.ArgumentParser(description="Train MADDPG with event-triggered communication.")
-    parser.add_argument("--task", default="pushing")
-    parser.add_argument("--comm-mode", default="event", choices=COMM_MODES)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--recipe",
+        default=None,
+        help="start from a shipped policy's training flags (et_core.recipes); later flags win",
+    )
+    parser.add_argument("--task", default=d.task)
+    parser.add_argument("--comm-mode", default=d.comm_mode, choices=COMM_MODES)
+    parser.add_argument("--seed", type=int, default=d.seed)
     parser.add_argument("--out", required=True, help="run directory")
     parser.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
-    parser.add_argument("--num-envs", type=int, default=64)
-    parser.add_argument("--episodes", type=int, default=20_000)
-    parser.add_argument("--max-wall-s", type=float, default=0.0)
-    parser.add_argument("--updates-per-step", type=int, default=1)
-    parser.add_argument("--learning-starts", type=int, default=20_000)
-    parser.add_argument("--eval-every", type=int, default=2_000)
-    parser.add_argument("--eval-episodes", type=int, default=200)
-    parser.add_argument("--checkpoint-every", type=int, default=2_000)
-    parser.add_argument("--stop-at-success", type=float, default=0.0)
-    parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--compile-env", action="store_true")
+    parser.add_argument("--num-envs", type=int, default=d.num_envs)
+    parser.add_argument("--episodes", type=int, default=d.total_episodes)
+    parser.add_argument("--max-wall-s", type=float, default=d.max_wall_s)
+    parser.add_argument("--updates-per-step", type=float, default=d.updates_per_step)
+    parser.add_argument("--learning-starts", type=int, default=d.learning_starts)
+    parser.add_argument("--eval-every", type=int, default=d.eval_every_episodes)
+    parser.add_argument("--eval-episodes", type=int, default=d.eval_episodes)
+    parser.add_argument("--checkpoint-every", type=int, default=d.checkpoint_every_episodes)
+    parser.add_argument("--stop-at-success", type=float, default=d.stop_at_success)
+    parser.add_argument("--threads", type=int, default=d.threads)
+    parser.add_argument("--compile-env", action="store_true", default=d.compile_env)
     parser.add_argument(
         "--task-overrides", default="", help='JSON, e.g. {"timing.episode_steps": 10}'
     )
-    for name in ("batch_size", "buffer_size"):
-        parser.add_argument(f"--{name.replace('_', '-')}", type=int, default=None)
-    for name in ("actor_lr", "critic_lr", "tau", "control_noise", "comm_noise", "reward_scale"):
-        parser.add_argument(f"--{name.replace('_', '-')}", type=float, default=None)
+    _add_maddpg_flags(parser)
     parser.add_argument("--no-progress", action="store_true")
-    args = parser.parse_args(argv)
-    config = build_config(args)
-    trainer = Trainer(config, args.out)
+    return parser.parse_args(rest)
+
+
+def run(args: argparse.Namespace, on_row: Callable[[dict[str, Any]], None] | None = None) -> Path:
+    """Train (resuming from ``OUT/checkpoint.pt`` with ``--resume``); returns the policy dir."""
+    trainer = Trainer(build_config(args), args.out)
     if args.resume:
         trainer.load_checkpoint(Path(args.out) / "checkpoint.pt")
-    policy_dir = trainer.train(progress=not args.no_progress)
-    print(f"policy written to {policy_dir}")
+    return trainer.train(progress=not args.no_progress, on_row=on_row)
+
+
+def main(argv: list[str] | None = None) -> int:
+    import sys
+
+    try:
+        args = parse_args(list(sys.argv[1:] if argv is None else argv))
+        config = build_config(args)
+        trainer = Trainer(config, args.out)
+        if args.resume:
+            trainer.load_checkpoint(Path(args.out) / "checkpoint.pt")
+    except (ValueError, KeyError, FileNotFoundError) as error:
+        print(f"et_core.train: {error}", file=sys.stderr)
+        return 2
+    print(f"policy written to {trainer.train(progress=not args.no_progress)}")
     return 0
 
 

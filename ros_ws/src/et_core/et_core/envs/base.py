@@ -133,6 +133,11 @@ class TaskEnv:
         return len(self.broadcast_labels) + self.field_dims * (1 + self.num_agents)
 
     @property
+    def held_mask_shape(self) -> tuple[int, int, int]:
+        """``(N, N, L)``: one episode's receive mask."""
+        return (self.num_agents, self.num_agents, self.num_fields)
+
+    @property
     def state_dim(self) -> int:
         return len(self.broadcast_labels) + self.field_dims * self.num_agents + 1
 
@@ -180,10 +185,20 @@ class TaskEnv:
 
     def observe(self) -> torch.Tensor:
         """``(B, N, obs_dim)`` observations built with the held receive mask."""
-        fields = self.agent_fields()
-        held = masked_fields(fields, self.held_mask, self._dim_to_field)
-        b = self.broadcast().unsqueeze(1).expand(-1, self.num_agents, -1)
-        return torch.cat([b, fields, held.flatten(2)], dim=-1)
+        return self.observation_from_state(self.full_state(), self.held_mask)
+
+    def observation_from_state(self, state: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """Every agent's observation from the critic's state and the receive mask.
+
+        ``state (M, S)`` (:meth:`full_state`), ``mask (M, N, N, L)`` -> ``(M, N, obs_dim)``:
+        ``[b, own fields, O_i (eq. 4)]``. The one way observations are built, so a replay
+        buffer can store ``(state, mask)`` (a third of the bytes) and rebuild them exactly."""
+        n, dims = self.num_agents, self.field_dims
+        num_broadcast = len(self.broadcast_labels)
+        b = state[:, :num_broadcast]
+        fields = state[:, num_broadcast : num_broadcast + n * dims].reshape(-1, n, dims)
+        held = masked_fields(fields, mask, self._dim_to_field)
+        return torch.cat([b.unsqueeze(1).expand(-1, n, -1), fields, held.flatten(2)], dim=-1)
 
     def step(self, actions: torch.Tensor) -> StepResult:
         """Apply ``actions (B, N, A)`` for one control period."""

@@ -1,0 +1,66 @@
+"""Training recipes: the exact training flags behind each shipped policy, by name.
+
+    python -m et_core.train --recipe pushing-event --seed 0 --out runs/pushing-event-s0
+
+A recipe is the list of ``et_core.train`` flags for one policy name (``<task>-<comm mode>``);
+flags given after it on the command line override it. ``scripts/train_policies.sh`` and
+``scripts/reproduce.py`` (Ray Tune) both train from here, so there is one source per recipe.
+Every value not named here is the dataclass default (``TrainConfig``, ``MADDPGConfig``) or the
+task's (``train.task_defaults``).
+"""
+
+from __future__ import annotations
+
+# Pushing (Table II): 256 parallel episodes, one update of 1024 samples per parallel step
+# (replay ratio 4: each stored transition is sampled 4 times on average), clipped double Q
+# with delayed actors, binary request gates. See docs/experiments.md for the evidence.
+_PUSHING = [
+    "--num-envs", "256",
+    "--updates-per-step", "1",
+    "--batch-size", "1024",
+    "--buffer-size", "1000000",
+    "--learning-starts", "51200",
+    "--eval-every", "1280",
+    "--eval-episodes", "200",
+    "--checkpoint-every", "5120",
+    "--threads", "1",
+    "--twin-critics",
+    "--target-noise", "0.2",
+    "--policy-delay", "2",
+    "--actor-lr", "3e-4",
+    "--critic-lr", "1e-3",
+    "--comm-gate", "binary",
+    "--episodes", "60000",
+    "--max-wall-s", "900",
+]  # fmt: skip
+
+# Transport (Table I): the recipe of the shipped transport policies (batch 256), 16 parallel
+# episodes, 2 updates per step, 10 minutes of one core.
+_TRANSPORT = [
+    "--num-envs", "16",
+    "--updates-per-step", "2",
+    "--episodes", "100000",
+    "--max-wall-s", "600",
+    "--learning-starts", "5000",
+    "--eval-every", "800",
+    "--eval-episodes", "200",
+    "--checkpoint-every", "800",
+    "--threads", "1",
+]  # fmt: skip
+
+RECIPES: dict[str, list[str]] = {
+    f"{task}-{mode}": ["--task", task, "--comm-mode", mode, *flags]
+    for task, modes, flags in (
+        ("transport", ("event", "high"), _TRANSPORT),
+        ("pushing", ("event", "high", "low", "none"), _PUSHING),
+    )
+    for mode in modes
+}
+"""Policy name -> ``et_core.train`` flags (the shipped policies' names)."""
+
+
+def recipe_args(name: str) -> list[str]:
+    """The flags of recipe ``name``; a ValueError naming the known recipes otherwise."""
+    if name not in RECIPES:
+        raise ValueError(f"unknown recipe {name!r}; known: {', '.join(RECIPES)}")
+    return list(RECIPES[name])

@@ -1,0 +1,189 @@
+"""Reproduce the shipped policies: every recipe x seed trained by Ray Tune, the best seed on
+validation shipped, the results page regenerated.
+
+    source scripts/env.sh
+    python scripts/reproduce.py                                   # 6 policies x seeds 0 1 2
+    python scripts/reproduce.py --policies pushing-event --seeds 0 1 2
+    python scripts/reproduce.py --search '{"actor_lr": [1e-4, 3e-4]}' --no-ship   # a grid
+    python scripts/reproduce.py --address HOST:6379               # an existing Ray cluster
+
+Each trial is ``et_core.train --recipe NAME --seed S`` (plus the search point's flags) in its own
+Ray worker with one CPU, writing ``runs/<name>-s<seed>[-<point>]/``; a trial whose checkpoint
+exists resumes it, so an interrupted reproduction continues where it stopped. Locally Ray starts
+on 127.0.0.1 only (no dashboard, no usage reporting), ``--max-concurrent`` trainings at a time.
+Then, per policy, the seed whose best checkpoint scored highest on the validation seeds (never
+the evaluation seeds) is shipped with ``scripts/ship_policy.py`` (1000 evaluation episodes, every
+seed reported in ``seeds.json``), and ``scripts/make_results.py`` regenerates docs/results.md.
+The wall times go to ``policies/reproduce.json`` (shown on the results page).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+import shlex
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def trial_dir(runs: Path, name: str, seed: int, point: dict[str, Any]) -> Path:
+    """``runs/<name>-s<seed>`` (plus ``-<key>=<value>`` per search key)."""
+    tag = "".join(f"-{key}={value}" for key, value in sorted(point.items()))
+    return runs / f"{name}-s{seed}{tag}"
+
+
+def train_trial(param: dict[str, Any]) -> None:
+    """One Ray Tune trial (``param["trial"]``: name, seed, point, out, extra): train a recipe at
+    a seed, reporting every log row to Tune."""
+    import torch
+    from et_core import train
+    from ray import tune
+
+    config = param["trial"]
+    torch.set_num_threads(1)
+    out = Path(config["out"])
+    argv = ["--recipe", config["name"], "--seed", str(config["seed"]), "--out", str(out)]
+    for key, value in config["point"].items():
+        argv += [f"--{key.replace('_', '-')}", str(value)]
+    argv += list(config["extra"]) + ["--no-progress"]
+    if (out / "checkpoint.pt").exists():
+        argv.append("--resume")
+    args = train.parse_args(argv)
+
+    def report(row: dict[str, Any]) -> None:
+        tune.report({k: v for k, v in row.items() if isinstance(v, (int, float))})
+
+    train.run(args, on_row=report)
+
+
+def best_on_validation(run_dirs: list[Path]) -> Path:
+    """The run whose best checkpoint (``policy-best/``) scored highest on validation: success,
+    then E (the trainer's own ranking)."""
+
+    def score(run: Path) -> tuple[float, float]:
+        path = run / "policy-best" / "policy.json"
+        if not path.exists():
+            return (-1.0, -float("inf"))
+        validation = json.loads(path.read_text())["validation"]
+        return (validation["success_rate"], validation["mean_performance"])
+
+    return max(run_dirs, key=score)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from et_core.recipes import RECIPES
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--policies", nargs="+", default=list(RECIPES), choices=list(RECIPES))
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument(
+        "--search",
+        default="{}",
+        help='JSON grid of MADDPG/train flags, e.g. {"actor_lr": [1e-4, 3e-4]}',
+    )
+    parser.add_argument("--address", default=None, help="Ray cluster address (default: local)")
+    parser.add_argument("--max-concurrent", type=int, default=2, help="trainings at a time")
+    parser.add_argument("--runs", default=str(ROOT / "runs"), help="run directories go here")
+    parser.add_argument("--policies-dir", default=str(ROOT / "policies"))
+    parser.add_argument("--no-ship", action="store_true", help="train only")
+    parser.add_argument("--episodes", type=int, default=1000, help="evaluation episodes")
+    parser.add_argument(
+        "--train-args",
+        default="",
+        help="extra et_core.train flags for every trial (after the recipe), e.g. for a smoke run",
+    )
+    args = parser.parse_args(argv)
+    try:
+        search = json.loads(args.search)
+        if not isinstance(search, dict) or not all(isinstance(v, list) for v in search.values()):
+            raise ValueError("want an object of lists")
+    except ValueError as error:
+        print(f"reproduce: --search is not a JSON grid ({error})", file=sys.stderr)
+        return 2
+    points = [dict(zip(search, values)) for values in itertools.product(*search.values())]
+    runs = Path(args.runs).resolve()
+    runs.mkdir(parents=True, exist_ok=True)
+
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # no usage reports leave the machine
+    import ray
+    from ray import tune
+
+    if args.address:
+        ray.init(address=args.address)
+    else:
+        # Loopback only: the node's address is 127.0.0.1, no dashboard.
+        ray.init(
+            num_cpus=args.max_concurrent,
+            include_dashboard=False,
+            _node_ip_address="127.0.0.1",
+            configure_logging=False,
+            log_to_driver=False,
+        )
+    trials = [
+        {
+            "name": name,
+            "seed": seed,
+            "point": point,
+            "out": str(trial_dir(runs, name, seed, point)),
+            "extra": shlex.split(args.train_args),
+        }
+        for name in args.policies
+        for seed in args.seeds
+        for point in points
+    ]
+    start = time.perf_counter()
+    tuner = tune.Tuner(
+        tune.with_resources(train_trial, {"cpu": 1}),
+        param_space={"trial": tune.grid_search(trials)},
+        tune_config=tune.TuneConfig(max_concurrent_trials=args.max_concurrent),
+        run_config=tune.RunConfig(name="reproduce", storage_path=str(runs / "ray"), verbose=1),
+    )
+    results = tuner.fit()
+    train_wall_s = time.perf_counter() - start
+    ray.shutdown()
+    failed = [r for r in results if r.error is not None]
+    for result in failed:
+        print(f"reproduce: trial failed: {result.error}", file=sys.stderr)
+    record: dict[str, Any] = {"train_wall_s": round(train_wall_s, 1), "trials": len(trials)}
+    if not args.no_ship and not failed:
+        ship_start = time.perf_counter()
+        for name in args.policies:
+            run_dirs = [Path(t["out"]) for t in trials if t["name"] == name]
+            best = best_on_validation(run_dirs)
+            others = [str(r) for r in run_dirs if r != best]
+            subprocess.run(
+                [
+                    sys.executable,
+                    str(ROOT / "scripts" / "ship_policy.py"),
+                    str(best),
+                    name,
+                    "--episodes",
+                    str(args.episodes),
+                    "--policies-dir",
+                    args.policies_dir,
+                    "--seed-runs",
+                    *others,
+                ],
+                check=True,
+            )
+        record["ship_wall_s"] = round(time.perf_counter() - ship_start, 1)
+        record["policies"] = args.policies
+        record["seeds"] = args.seeds
+        path = Path(args.policies_dir) / "reproduce.json"
+        path.write_text(json.dumps(record, indent=2) + "\n")
+    print(
+        f"reproduce: {len(trials)} trainings in {train_wall_s / 60:.1f} min"
+        + (f", {len(failed)} failed" if failed else "")
+    )
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
