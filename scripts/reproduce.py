@@ -10,7 +10,9 @@ validation shipped, the results page regenerated.
 Each trial is ``et_core.train --recipe NAME --seed S`` (plus the search point's flags) in its own
 Ray worker with one CPU, writing ``runs/<name>-s<seed>[-<point>]/``; a trial whose checkpoint
 exists resumes it, so an interrupted reproduction continues where it stopped. Locally Ray starts
-on 127.0.0.1 only (no dashboard, no usage reporting), ``--max-concurrent`` trainings at a time.
+in a network namespace of its own that has nothing but a loopback interface (``unshare -rn``; Ray's
+servers bind every interface, and there the only one is 127.0.0.1), with no dashboard and no usage
+reporting, ``--max-concurrent`` trainings at a time.
 Then, per policy, the seed whose best checkpoint scored highest on the validation seeds (never
 the evaluation seeds) is shipped with ``scripts/ship_policy.py`` (1000 evaluation episodes, every
 seed reported in ``seeds.json``), and ``scripts/make_results.py`` regenerates docs/results.md.
@@ -31,6 +33,35 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
+NETNS_ENV = "ET_REPRODUCE_NETNS"
+"""Set (to 1) in the re-executed process that runs inside the loopback-only namespace."""
+
+
+def bring_up_loopback() -> None:
+    """``ip link set lo up`` without iproute2: a new network namespace starts with lo down."""
+    import fcntl
+    import socket
+    import struct
+
+    siocgifflags, siocsifflags, iff_up = 0x8913, 0x8914, 0x1
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        request = struct.pack("16sh", b"lo", 0)
+        flags = struct.unpack("16sh", fcntl.ioctl(sock, siocgifflags, request))[1]
+        fcntl.ioctl(sock, siocsifflags, struct.pack("16sh", b"lo", flags | iff_up))
+
+
+def in_loopback_namespace(argv: list[str]) -> int:
+    """Re-run this script inside a new user + network namespace (loopback only); its rc."""
+    command = ["unshare", "--map-root-user", "--net", sys.executable, __file__, *argv]
+    try:
+        return subprocess.run(command, env={**os.environ, NETNS_ENV: "1"}, check=False).returncode
+    except FileNotFoundError:
+        print(
+            "reproduce: `unshare` (util-linux) is needed to keep the local Ray cluster on "
+            "loopback; install it or pass --address of a cluster",
+            file=sys.stderr,
+        )
+        return 2
 
 
 def trial_dir(runs: Path, name: str, seed: int, point: dict[str, Any]) -> Path:
@@ -93,13 +124,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", default=str(ROOT / "runs"), help="run directories go here")
     parser.add_argument("--policies-dir", default=str(ROOT / "policies"))
     parser.add_argument("--no-ship", action="store_true", help="train only")
+    parser.add_argument(
+        "--no-results", action="store_true", help="ship, but do not regenerate docs/results.md"
+    )
     parser.add_argument("--episodes", type=int, default=1000, help="evaluation episodes")
     parser.add_argument(
         "--train-args",
         default="",
         help="extra et_core.train flags for every trial (after the recipe), e.g. for a smoke run",
     )
-    args = parser.parse_args(argv)
+    raw_argv = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(raw_argv)
+    if not args.address and os.environ.get(NETNS_ENV) != "1":
+        return in_loopback_namespace(raw_argv)
     try:
         search = json.loads(args.search)
         if not isinstance(search, dict) or not all(isinstance(v, list) for v in search.values()):
@@ -118,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.address:
         ray.init(address=args.address)
     else:
-        # Loopback only: the node's address is 127.0.0.1, no dashboard.
+        bring_up_loopback()  # the namespace's only interface; the node's address is 127.0.0.1
         ray.init(
             num_cpus=args.max_concurrent,
             include_dashboard=False,
@@ -178,6 +215,10 @@ def main(argv: list[str] | None = None) -> int:
         record["seeds"] = args.seeds
         path = Path(args.policies_dir) / "reproduce.json"
         path.write_text(json.dumps(record, indent=2) + "\n")
+        if not args.no_results:
+            results = [sys.executable, str(ROOT / "scripts" / "make_results.py")]
+            results += ["--policies", args.policies_dir, "--runs", str(runs)]
+            subprocess.run([*results, "--episodes", str(args.episodes)], check=True)
     print(
         f"reproduce: {len(trials)} trainings in {train_wall_s / 60:.1f} min"
         + (f", {len(failed)} failed" if failed else "")

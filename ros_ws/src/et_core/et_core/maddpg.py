@@ -80,6 +80,10 @@ class MADDPGConfig:
     """Clip of the target-policy smoothing noise."""
     policy_delay: int = 1
     """Actor and target updates every this many critic updates (TD3: 2)."""
+    ship_target_actor: bool = False
+    """Validate and export the target actor (the Polyak average of the recent actors, tau per
+    actor update) instead of the online one: measured far steadier from one check to the next
+    (docs/experiments.md)."""
     n_step: int = 1
     """Critic targets from n-step returns ``sum_k gamma^k r_{t+k} + gamma^n Q'(s_{t+n})``
     (truncated at the episode's end); 1 is the paper's one-step target."""
@@ -226,6 +230,11 @@ class MADDPG:
         )
         self.updates = 0
         self.last_actor_loss: float | None = None
+
+    @property
+    def deployed_actor(self) -> Actor:
+        """The actor that is validated and exported (see ``ship_target_actor``)."""
+        return self.target_actor if self.config.ship_target_actor else self.actor
 
     @property
     def binary_gate(self) -> bool:

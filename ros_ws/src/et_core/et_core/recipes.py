@@ -11,13 +11,15 @@ task's (``train.task_defaults``).
 
 from __future__ import annotations
 
-# Pushing (Table II): 256 parallel episodes, one update of 1024 samples per parallel step
-# (replay ratio 4: each stored transition is sampled 4 times on average), clipped double Q
-# with delayed actors, binary request gates. See docs/experiments.md for the evidence.
+# Pushing (Table II): 256 parallel episodes, four updates of 256 samples per parallel step
+# (replay ratio 4: each stored transition is sampled 4 times on average; minibatch 256 runs
+# 3x the updates per second of 1024), 3-step returns, clipped double Q with delayed actors,
+# binary request gates, the target actor validated and shipped. 38,400 episodes: ~15 min of
+# one core with two trainings side by side. See docs/experiments.md for the evidence.
 _PUSHING = [
     "--num-envs", "256",
-    "--updates-per-step", "1",
-    "--batch-size", "1024",
+    "--updates-per-step", "4",
+    "--batch-size", "256",
     "--buffer-size", "1000000",
     "--learning-starts", "51200",
     "--eval-every", "1280",
@@ -27,11 +29,13 @@ _PUSHING = [
     "--twin-critics",
     "--target-noise", "0.2",
     "--policy-delay", "2",
-    "--actor-lr", "3e-4",
+    "--n-step", "3",
+    "--actor-lr", "1e-3",
     "--critic-lr", "1e-3",
     "--comm-gate", "binary",
-    "--episodes", "60000",
-    "--max-wall-s", "900",
+    "--ship-target-actor",
+    "--episodes", "38400",
+    "--max-wall-s", "1800",
 ]  # fmt: skip
 
 # Transport (Table I): the recipe of the shipped transport policies (batch 256), 16 parallel

@@ -244,8 +244,10 @@ class Trainer:
         return self.config.maddpg.batch_size * self.learner.updates / max(self.env_steps, 1)
 
     def policy(self) -> LoadedPolicy:
-        """The current deterministic policy."""
-        return LoadedPolicy(actor=self.learner.actor, metadata={"comm_mode": self.config.comm_mode})
+        """The current deterministic policy (the online or the target actor, as configured)."""
+        return LoadedPolicy(
+            actor=self.learner.deployed_actor, metadata={"comm_mode": self.config.comm_mode}
+        )
 
     def evaluate(self, episodes: int, seed_base: int = VALIDATION_SEED_BASE) -> EvalResult:
         """Deterministic policy on ``episodes`` seeded episodes (validation seeds by default)."""
@@ -346,7 +348,7 @@ class Trainer:
         }
         return save_policy(
             self.out_dir / directory,
-            self.learner.actor,
+            self.learner.deployed_actor,
             self.env,
             cfg.comm_mode,
             cfg.maddpg.hidden,
@@ -517,7 +519,7 @@ def build_config(args: argparse.Namespace) -> TrainConfig:
     except json.JSONDecodeError as error:
         raise ValueError(f"--task-overrides is not JSON ({error}): {args.task_overrides}") from None
     if not isinstance(overrides, dict):
-        raise ValueError(f"--task-overrides must be a JSON object, got {args.task_overrides}")
+        raise ValueError(f"--task-overrides must be a JSON object, got {args.task_overrides}")  # noqa: TRY004 (a bad flag value)
     return TrainConfig(
         task=args.task,
         comm_mode=args.comm_mode,
