@@ -284,8 +284,13 @@ def cost_by_requester(shipped: Shipped, config: TaskConfig, episodes: int = 200)
     masks = torch.stack(run_episodes(env, recording, seeds, record=True).masks)  # (T, B, N, N, L)
     comm = torch.stack(actions)[..., env.control_dim :]  # (T, B, N, N + L) in [-1, 1]
     saturated = (comm.abs() > 0.9).double().mean().item()
-    noise = json.loads((shipped.directory / "policy.json").read_text())["maddpg"]["comm_noise"]
+    maddpg = json.loads((shipped.directory / "policy.json").read_text())["maddpg"]
+    noise = maddpg["comm_noise"]
     flip = 0.5 * math.erfc(0.9 / (noise * math.sqrt(2)))  # P(noise < -0.9) at a +-0.9 output
+    # Binary gate: P(request) = sigmoid(logit), logit = atanh(a); how many decisions the
+    # training-time sample still flips at least 5% of the time.
+    logits = torch.atanh(comm.clamp(-1 + 1e-12, 1 - 1e-12))
+    undecided = (torch.sigmoid(-logits.abs()) > 0.05).double().mean().item()
     n = config.num_agents
     total = masks.sum(dim=(0, 3, 4)).double().mean(dim=0)  # (N,) by requester
     own = torch.stack([masks[:, :, i, i].sum(dim=(0, -1)) for i in range(n)], -1).double()
@@ -320,24 +325,73 @@ def cost_by_requester(shipped: Shipped, config: TaskConfig, episodes: int = 200)
             rows,
         ),
         "",
-        (
-            "The failed robot keeps requesting after its actuator stops (nothing tells it, and "
-            "its requests no longer change the outcome): the small penalty (lambda = 0.01 per "
-            "requested agent or field) has not taught it to stop within our training budget."
+        *(
+            [
+                (
+                    f"The failed robot pays {after[failed] / max(after.sum(), 1e-9):.0%} of the "
+                    "fields received after its actuator stops, though its requests no longer "
+                    "change the outcome: the penalty (lambda = 0.01 per requested agent or "
+                    "field) has not taught it to stop within our training budget."
+                ),
+                "",
+            ]
+            if failed is not None and after[failed] > 0.5 * after.sum()
+            else []
         ),
-        "",
         (
-            f"Why it is slow to learn: {saturated:.0%} of the communication inputs c, d the "
-            "actor outputs over these episodes have |a| > 0.9, where tanh's slope is below "
-            f"0.19, and exploration noise of std {noise:g} moves such an output across 0 with "
-            f"probability {flip:.1%} at most, so the critic rarely sees what dropping a request "
-            "would save."
+            (
+                f"How decided the learned requests are: with the binary gate (training samples "
+                f"each request with P = sigmoid(logit)), {undecided:.0%} of the decisions over "
+                "these episodes would still be flipped at least 5% of the time in training; at "
+                "run time each is the deterministic [logit > 0] of eqs. (2)-(3)."
+            )
+            if maddpg.get("comm_gate") == "binary"
+            else (
+                f"Why it is slow to learn: {saturated:.0%} of the communication inputs c, d the "
+                "actor outputs over these episodes have |a| > 0.9, where tanh's slope is below "
+                f"0.19, and exploration noise of std {noise:g} moves such an output across 0 "
+                f"with probability {flip:.1%} at most, so the critic rarely sees what dropping "
+                "a request would save."
+            )
         ),
         "",
     ]
 
 
 # ---- the page ------------------------------------------------------------------------------
+def seed_summary(
+    entry: tuple[str, list[dict[str, float]]] | None, key: str = "success_rate"
+) -> tuple[float, float] | None:
+    """(median, worst) of ``key`` over a policy's training seeds; worst is the minimum
+    (success) or the maximum (cost)."""
+    if not entry:
+        return None
+    values = sorted(float(row[key]) for row in entry[1])
+    mid = len(values) // 2
+    median = values[mid] if len(values) % 2 else (values[mid - 1] + values[mid]) / 2
+    worst = values[-1] if key == "mean_comm_cost" else values[0]
+    return median, worst
+
+
+def reproduce_line(policies: Path) -> list[str]:
+    """The wall time of the last ``scripts/reproduce.py`` run, if it recorded one."""
+    path = policies / "reproduce.json"
+    if not path.exists():
+        return []
+    record = json.loads(path.read_text())
+    names = ", ".join(f"`{n}`" for n in record.get("policies", []))
+    seeds = " ".join(str(s) for s in record.get("seeds", []))
+    return [
+        (
+            f"Reproduced by `python scripts/reproduce.py` (Ray Tune, two trainings at a time on "
+            f"this 2-core machine): {record['trials']} trainings ({names}; seeds {seeds}) in "
+            f"{record['train_wall_s'] / 60:.1f} min, then shipping (evaluation of every seed) in "
+            f"{record.get('ship_wall_s', 0) / 60:.1f} min."
+        ),
+        "",
+    ]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=1000, help="evaluation episodes")
@@ -514,14 +568,15 @@ def main(argv: list[str] | None = None) -> int:
     lines += [
         "",
         (
-            "Training time is the trainer's own wall time on this 2-core CPU machine: the seed-0 "
-            "runs shared it with up to four other trainings (under half a core each), later seeds "
-            "ran two at a time (a core each), so compare episodes rather than minutes; all are a "
-            "small fraction of the paper's 2e5 episodes per policy. Shipped weights are the trainer's best on its "
-            "validation seeds (1.5e9 + k; `policy-best/`), except transport, where every seed "
-            "ships its final weights. The evaluations below use yet other seeds."
+            "Training time is the trainer's own wall time on this 2-core CPU machine (one core "
+            "per training, two side by side); the recipes behind each policy are in "
+            "`et_core/recipes.py` (the commands are at the end of this page). Shipped weights "
+            "are the trainer's best on its validation seeds (1.5e9 + k; `policy-best/`), except "
+            "transport, where every seed ships its final weights. The evaluations below use yet "
+            "other seeds."
         ),
     ]
+    lines += ["", *reproduce_line(args.policies)]
     if missing:
         lines += [
             "Missing (skipped, no `policy.json` + `actor.pt`): "
@@ -551,7 +606,24 @@ def main(argv: list[str] | None = None) -> int:
         f"{usable[f'pushing-{m}'].result.mean_performance:.1f}" if f"pushing-{m}" in usable else ""
         for m in PUSHING_MODES
     ]
-    lines += table(header, [paper, ours, mean_e])
+    seed_stats = {m: seed_summary(spread.get(f"pushing-{m}")) for m in PUSHING_MODES}
+    median = ["ours, median of seeds"] + [
+        f"{seed_stats[m][0]:.3f}" if seed_stats[m] else "" for m in PUSHING_MODES
+    ]
+    worst = ["ours, worst seed"] + [
+        f"{seed_stats[m][1]:.3f}" if seed_stats[m] else "" for m in PUSHING_MODES
+    ]
+    lines += table(header, [paper, ours, median, worst, mean_e])
+    lines += [
+        "",
+        (
+            '"ours" is the shipped seed (the best of its seeds on the validation seeds), on '
+            "the evaluation seeds with its 95% Wilson interval; median and worst are over every "
+            "training seed of the mode (`seeds.json`, the same evaluation episodes; all seeds "
+            'are listed under "Spread over training seeds").'
+        ),
+        "",
+    ]
     h, hn = heuristics["pushing"], heuristics["pushing-no-failure"]
     lines += [
         (
@@ -575,6 +647,13 @@ def main(argv: list[str] | None = None) -> int:
                 fmt_cost(usable[f"pushing-{m}"].result.mean_comm_cost)
                 if f"pushing-{m}" in usable
                 else "n/a"
+                for m in cost_modes
+            ],
+            ["ours, median C of seeds"]
+            + [
+                fmt_cost(seed_summary(spread.get(f"pushing-{m}"), "mean_comm_cost")[0])
+                if spread.get(f"pushing-{m}")
+                else ""
                 for m in cost_modes
             ],
             ["schedule (from the config)"]
