@@ -119,8 +119,18 @@ def main() -> int:
     print()
     print("| parallel episodes | pushing env-steps/s (event masking, 5 substeps) |")
     print("|---:|---:|")
-    for batch in (16, 64):
+    for batch in (16, 64, 256):
         print(f"| {batch} | {env_rate(batch, args.repeats, args.threads):,.0f} |", flush=True)
+    print()
+    print(
+        "| minibatch | updates/s, the pushing recipe's learner (twin critics, actor every 2nd "
+        "update, binary gate), float32 | per-sample rate [samples/s] |"
+    )
+    print("|---:|---:|---:|")
+    recipe = {"twin_critics": True, "policy_delay": 2, "target_noise": 0.2, "comm_gate": "binary"}
+    for batch in (256, 1024):
+        rate = update_rate(batch, args.repeats, args.threads, **recipe)
+        print(f"| {batch} | {rate:.1f} | {rate * batch:,.0f} |", flush=True)
     runs = (
         [Path(r) for r in args.runs]
         if args.runs is not None

@@ -568,3 +568,53 @@ def test_n_step_returns_in_the_buffer(tmp_path):
         bootstrap = t + 3 < steps  # s_t+3 is not the end of the episode
         assert got["discounts"][t].tolist() == [pytest.approx(0.9**3 if bootstrap else 0.0)] * b
         assert torch.equal(got["next_state"][t], states[min(t + 3, steps)]), t
+
+
+def test_every_recipe_is_a_valid_training_and_later_flags_win():
+    from et_core.recipes import RECIPES
+    from et_core.train import build_config, parse_args
+
+    for name in RECIPES:
+        config = build_config(parse_args(["--recipe", name, "--out", "unused"]))
+        assert f"{config.task}-{config.comm_mode}" == name
+    pushing = build_config(parse_args(["--recipe", "pushing-event", "--out", "x"]))
+    assert pushing.maddpg.comm_gate == "binary" and pushing.maddpg.twin_critics
+    assert pushing.num_envs != TrainConfig().num_envs  # the recipe's value, not the default
+    changed = build_config(
+        parse_args(
+            [
+                "--recipe",
+                "pushing-event",
+                "--out",
+                "x",
+                "--seed",
+                "7",
+                "--no-twin-critics",
+                "--batch-size",
+                "64",
+            ]
+        )
+    )
+    assert (changed.seed, changed.maddpg.twin_critics, changed.maddpg.batch_size) == (7, False, 64)
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--recipe", "pushing-nope"], "unknown recipe 'pushing-nope'; known: transport-event"),
+        (["--task-overrides", "{bad"], "--task-overrides is not JSON"),
+        (["--task-overrides", '{"nope.x": 1}'], "nope"),
+        (["--comm-gate", "sometimes"], "comm_gate must be one of"),
+        (["--n-step", "0"], "n_step must be >= 1"),
+    ],
+)
+def test_bad_training_flags_give_one_line_and_exit_2(tmp_path, flags, message):
+    result = subprocess.run(
+        [sys.executable, "-m", "et_core.train", "--out", str(tmp_path / "run"), *flags],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 2
+    assert message in result.stderr and "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
