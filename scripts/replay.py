@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from et_server.recorder_node import message_class
 from mcap.reader import make_reader
-from run_graph import ROOT, Graph, GraphOptions, executable
+from run_graph import REQUEST_BUDGET_S, ROOT, Graph, GraphOptions, executable
 
 REPLAYED = ("/vrpn_mocap/", "/et/tick")
 
@@ -129,7 +129,10 @@ def replay(
     # answer budget); a timed replay keeps the deployment's best-effort poses and 50 ms budget.
     if lockstep:
         server_args += ["-p", "pose_reliability:=reliable"]
-    agent_args = ["-p", f"request_budget_s:={1.0 if lockstep else 0.05}"]
+    agent_args = [
+        "-p",
+        f"request_budget_s:={REQUEST_BUDGET_S['lockstep' if lockstep else 'realtime']}",
+    ]
     graph.start_process("server", [executable("et_server", "server_node"), *common, *server_args])
     for i in range(n):
         graph.start_process(

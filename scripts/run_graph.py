@@ -28,6 +28,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+REQUEST_BUDGET_S = {"lockstep": 1.0, "realtime": 0.05}
+"""How long an agent waits for its field answers, by mode: a decision must fit the 0.25 s period
+in real time; in lockstep the simulator waits for the agents anyway."""
 INSTALL = ROOT / "ros_ws" / "install"
 
 
@@ -188,7 +191,7 @@ class Graph:
         agents = [(team, i) for team in range(o.teams) for i in range(n)]
         budget_s = o.request_budget_s
         if budget_s is None:
-            budget_s = 1.0 if o.mode == "lockstep" else 0.05
+            budget_s = REQUEST_BUDGET_S[o.mode]
         # Lockstep: a step may take long on a loaded machine while the simulator waits; the
         # agents' stale-broadcast stop (0.5 s, for real time) would only add noise there.
         stale_s = o.lockstep_timeout_s if o.mode == "lockstep" else 0.5
@@ -543,6 +546,7 @@ def plot_run(
 
 def main(argv: list[str] | None = None) -> int:
     from et_core.evaluate import EVAL_SEED_BASE
+    from et_core.mocap import POSE_RELIABILITY_CHOICES
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="pushing")
@@ -573,7 +577,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--pose-reliability",
         default="best_effort",
-        choices=("best_effort", "reliable"),
+        choices=POSE_RELIABILITY_CHOICES,
         help="mocap pose QoS (reliable: no sample lost, lockstep = offline exactly)",
     )
     args = parser.parse_args(argv)

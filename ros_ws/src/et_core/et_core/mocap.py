@@ -12,6 +12,10 @@ from collections import deque
 
 import numpy as np
 
+POSE_RELIABILITY_CHOICES = ("best_effort", "reliable")
+"""Mocap pose QoS reliability, as the simulator, the servers and the orchestrator spell it:
+``best_effort`` is what vrpn_mocap offers and matches any publisher."""
+
 
 class PoseTrack:
     """Stamped planar poses of one body: ``add(t, x, y, yaw)``, then ``estimate()``."""

@@ -15,7 +15,7 @@ import sys
 
 import rclpy
 from et_core.config import load_task_config
-from et_core.mocap import yaw_from_quaternion
+from et_core.mocap import POSE_RELIABILITY_CHOICES, yaw_from_quaternion
 from et_interfaces.msg import CommCost, CommEvent, PayloadBroadcast, StepTick
 from et_interfaces.srv import RequestFields, ResetEpisode, SetGoal
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
@@ -28,10 +28,9 @@ from et_server.server_logic import ObservationServer
 
 # Deep history: reliable KEEP_LAST drops what a slow reader (the recorder) has not acked.
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-POSE_RELIABILITY = {
-    "best_effort": ReliabilityPolicy.BEST_EFFORT,
-    "reliable": ReliabilityPolicy.RELIABLE,
-}
+POSE_RELIABILITY = dict(
+    zip(POSE_RELIABILITY_CHOICES, (ReliabilityPolicy.BEST_EFFORT, ReliabilityPolicy.RELIABLE))
+)
 
 
 def stamp_seconds(stamp) -> float:

@@ -22,7 +22,7 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from et_core.config import load_task_config
-from et_core.mocap import quaternion_from_yaw
+from et_core.mocap import POSE_RELIABILITY_CHOICES, quaternion_from_yaw
 from et_interfaces.msg import AgentStep, EpisodeResult, StepTick
 from et_interfaces.srv import ResetEpisode, SetGoal
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
@@ -93,9 +93,10 @@ class SimNode(Node):
         payload_name = p("payload_name", "payload").value
         self.publish_clock = bool(p("publish_clock", True).value)
         reliability = p("pose_reliability", "best_effort").value
-        if reliability not in ("best_effort", "reliable"):
+        if reliability not in POSE_RELIABILITY_CHOICES:
             raise ValueError(
-                f"pose_reliability must be one of ['best_effort', 'reliable'], got {reliability!r}"
+                f"pose_reliability must be one of {list(POSE_RELIABILITY_CHOICES)}, "
+                f"got {reliability!r}"
             )
         best_effort = reliability == "best_effort"
         self.corruptor = PoseCorruptor(
