@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import signal
 import sys
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import rclpy
@@ -33,6 +35,27 @@ from et_agent.safety import SafetyConfig, SafetyLayer
 
 # Deep history: reliable KEEP_LAST drops what a slow reader (the recorder) has not acked.
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+@dataclass
+class PendingStep:
+    """The step being decided: its broadcast, the field request and, once sent, its answer."""
+
+    broadcast: PayloadBroadcast
+    request: RequestFields.Request
+    received_at_s: float
+    """Steady-clock time the broadcast arrived (the answer budget counts from here)."""
+    agent_mask: np.ndarray
+    """``(N,)`` bool: the agents whose fields were requested (w_i)."""
+    field_mask: np.ndarray
+    """``(L,)`` bool: the fields requested (z_i)."""
+    future: Any = None
+    """The service call's future once sent (None while the field server is not available)."""
+
+    @property
+    def key(self) -> tuple[int, int]:
+        """``(episode, step)`` of the broadcast."""
+        return (self.broadcast.episode, self.broadcast.step)
 
 
 class AgentNode(Node):
@@ -74,11 +97,9 @@ class AgentNode(Node):
         self.create_subscription(PayloadBroadcast, "et/broadcast", self.on_broadcast, RELIABLE)
         self.last_broadcast_s: float | None = None
         self.last_own = -np.ones(self.num_dims)
-        self.pending = None  # (broadcast msg, future, received-at seconds, agent mask, field mask)
-        self.pending_key: tuple[int, int] | None = None
+        self.pending: PendingStep | None = None
         self.last_decided: tuple[int, int] | None = None
         self.last_step_msg: AgentStep | None = None
-        self.pending_request: RequestFields.Request | None = None
         self.create_timer(0.005, self.check_pending, clock=self.steady)
         self.create_timer(0.1, self.watchdog, clock=self.steady)
         self.stopped = True
@@ -157,7 +178,7 @@ class AgentNode(Node):
             if self.last_step_msg is not None:
                 self.step_pub.publish(self.last_step_msg)
             return
-        if self.pending is not None and key == self.pending_key:
+        if self.pending is not None and key == self.pending.key:
             return  # the server re-sent the step we are deciding
         if self.pending is not None:
             self.finish(answer=None)  # a new step arrived first: act on what we have
@@ -171,9 +192,7 @@ class AgentNode(Node):
             agent_mask=agent_mask.tolist(),
             field_mask=field_mask.tolist(),
         )
-        self.pending = (msg, None, self.now_s(), agent_mask, field_mask)
-        self.pending_key = key
-        self.pending_request = request
+        self.pending = PendingStep(msg, request, self.now_s(), agent_mask, field_mask)
         self.send_pending_request()
 
     def send_pending_request(self) -> None:
@@ -181,34 +200,34 @@ class AgentNode(Node):
         timer retries within the answer budget: right after start-up it may not be yet)."""
         if not self.client.service_is_ready():
             return
-        msg, _, received_at, agent_mask, field_mask = self.pending
-        future = self.client.call_async(self.pending_request)
-        self.pending = (msg, future, received_at, agent_mask, field_mask)
-        future.add_done_callback(lambda f, m=msg: self.on_answer(m, f))
+        pending = self.pending
+        pending.future = self.client.call_async(pending.request)
+        pending.future.add_done_callback(lambda f, m=pending.broadcast: self.on_answer(m, f))
 
     def on_answer(self, msg: PayloadBroadcast, future) -> None:
-        if self.pending is None or self.pending[0] is not msg:
+        if self.pending is None or self.pending.broadcast is not msg:
             return  # too late: the step was already decided without it
         self.finish(answer=future.result())
 
     def check_pending(self) -> None:
         if self.pending is None:
             return
-        if self.now_s() - self.pending[2] > self.request_budget_s:
-            sent = self.pending[1] is not None
+        if self.now_s() - self.pending.received_at_s > self.request_budget_s:
+            sent = self.pending.future is not None
             self.get_logger().warning(
-                f"step {self.pending[0].step}: "
+                f"step {self.pending.broadcast.step}: "
                 + ("no answer" if sent else "field server not available")
                 + f" within {self.request_budget_s * 1e3:.0f} ms",
                 throttle_duration_sec=1.0,
             )
             self.finish(answer=None)
-        elif self.pending[1] is None:
+        elif self.pending.future is None:
             self.send_pending_request()
 
     def finish(self, answer) -> None:
-        msg, _, received_at, agent_mask, field_mask = self.pending
-        self.pending = None
+        pending, self.pending = self.pending, None
+        msg, received_at = pending.broadcast, pending.received_at_s
+        agent_mask, field_mask = pending.agent_mask, pending.field_mask
         self.last_decided = (msg.episode, msg.step)
         n, d, num_fields = self.config.num_agents, self.num_dims, self.num_fields
         others = -np.ones((n, d))
