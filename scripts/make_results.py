@@ -381,11 +381,27 @@ def reproduce_line(policies: Path) -> list[str]:
     record = json.loads(path.read_text())
     names = ", ".join(f"`{n}`" for n in record.get("policies", []))
     seeds = " ".join(str(s) for s in record.get("seeds", []))
+    walls = sorted(record.get("runs", {}).values())
+    per_run = (
+        f"; each training {walls[0] / 60:.1f}-{walls[-1] / 60:.1f} min of its trainer's clock "
+        f"(median {walls[len(walls) // 2] / 60:.1f})"
+        if walls
+        else ""
+    )
+    if record.get("train_wall_s") is None:
+        how = (
+            f"{record['trials']} trainings ({names}; seeds {seeds}) by `python scripts/reproduce.py` "
+            "(Ray Tune, two at a time on this 2-core machine), shipped with `--ship-only`"
+        )
+    else:
+        how = (
+            f"{record['trials']} trainings ({names}; seeds {seeds}) by `python scripts/reproduce.py` "
+            f"(Ray Tune, two at a time on this 2-core machine) in "
+            f"{record['train_wall_s'] / 60:.1f} min"
+        )
     return [
         (
-            f"Reproduced by `python scripts/reproduce.py` (Ray Tune, two trainings at a time on "
-            f"this 2-core machine): {record['trials']} trainings ({names}; seeds {seeds}) in "
-            f"{record['train_wall_s'] / 60:.1f} min, then shipping (evaluation of every seed) in "
+            f"Reproduced: {how}{per_run}; shipping (1000-episode evaluation of every seed) "
             f"{record.get('ship_wall_s', 0) / 60:.1f} min."
         ),
         "",

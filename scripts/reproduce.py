@@ -108,6 +108,39 @@ def best_on_validation(run_dirs: list[Path]) -> Path:
     return max(run_dirs, key=score)
 
 
+def ship_all(
+    args: argparse.Namespace, trials: list[dict[str, Any]], runs: Path, record: dict[str, Any]
+) -> None:
+    """Ship every policy from its trained seeds (best on validation), write
+    ``reproduce.json`` and regenerate the results page."""
+    ship_start = time.perf_counter()
+    names = [n for n in args.policies if any(t["name"] == n for t in trials)]
+    for name in names:
+        run_dirs = [Path(t["out"]) for t in trials if t["name"] == name]
+        best = best_on_validation(run_dirs)
+        others = [str(r) for r in run_dirs if r != best]
+        ship = [sys.executable, str(ROOT / "scripts" / "ship_policy.py"), str(best), name]
+        ship += ["--episodes", str(args.episodes), "--policies-dir", args.policies_dir]
+        subprocess.run([*ship, "--seed-runs", *others], check=True)
+    record["ship_wall_s"] = round(time.perf_counter() - ship_start, 1)
+    record["policies"] = names
+    record["seeds"] = args.seeds
+    # Each training's own wall time [s] (its trainer's clock).
+    record["runs"] = {
+        t["out"].rsplit("/", 1)[-1]: json.loads(
+            (Path(t["out"]) / "policy" / "policy.json").read_text()
+        )["wall_time_s"]
+        for t in trials
+        if (Path(t["out"]) / "policy" / "policy.json").exists()
+    }
+    path = Path(args.policies_dir) / "reproduce.json"
+    path.write_text(json.dumps(record, indent=2) + "\n")
+    if not args.no_results:
+        results = [sys.executable, str(ROOT / "scripts" / "make_results.py")]
+        results += ["--policies", args.policies_dir, "--runs", str(runs)]
+        subprocess.run([*results, "--episodes", str(args.episodes)], check=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     from et_core.recipes import RECIPES
 
@@ -125,6 +158,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--policies-dir", default=str(ROOT / "policies"))
     parser.add_argument("--no-ship", action="store_true", help="train only")
     parser.add_argument(
+        "--ship-only",
+        action="store_true",
+        help="no training: ship from the trials' run directories that have a policy",
+    )
+    parser.add_argument(
         "--no-results", action="store_true", help="ship, but do not regenerate docs/results.md"
     )
     parser.add_argument("--episodes", type=int, default=1000, help="evaluation episodes")
@@ -135,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     raw_argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(raw_argv)
-    if not args.address and os.environ.get(NETNS_ENV) != "1":
+    if not args.address and not args.ship_only and os.environ.get(NETNS_ENV) != "1":
         return in_loopback_namespace(raw_argv)
     try:
         search = json.loads(args.search)
@@ -147,6 +185,24 @@ def main(argv: list[str] | None = None) -> int:
     points = [dict(zip(search, values)) for values in itertools.product(*search.values())]
     runs = Path(args.runs).resolve()
     runs.mkdir(parents=True, exist_ok=True)
+
+    trials = [
+        {
+            "name": name,
+            "seed": seed,
+            "point": point,
+            "out": str(trial_dir(runs, name, seed, point)),
+            "extra": shlex.split(args.train_args),
+        }
+        for name in args.policies
+        for seed in args.seeds
+        for point in points
+    ]
+    if args.ship_only:
+        done = [t for t in trials if (Path(t["out"]) / "policy-best" / "policy.json").exists()]
+        record = {"train_wall_s": None, "trials": len(done), "ship_only": True}
+        ship_all(args, done, runs, record)
+        return 0
 
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # no usage reports leave the machine
     import ray
@@ -163,18 +219,6 @@ def main(argv: list[str] | None = None) -> int:
             configure_logging=False,
             log_to_driver=False,
         )
-    trials = [
-        {
-            "name": name,
-            "seed": seed,
-            "point": point,
-            "out": str(trial_dir(runs, name, seed, point)),
-            "extra": shlex.split(args.train_args),
-        }
-        for name in args.policies
-        for seed in args.seeds
-        for point in points
-    ]
     start = time.perf_counter()
     tuner = tune.Tuner(
         tune.with_resources(train_trial, {"cpu": 1}),
@@ -190,35 +234,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"reproduce: trial failed: {result.error}", file=sys.stderr)
     record: dict[str, Any] = {"train_wall_s": round(train_wall_s, 1), "trials": len(trials)}
     if not args.no_ship and not failed:
-        ship_start = time.perf_counter()
-        for name in args.policies:
-            run_dirs = [Path(t["out"]) for t in trials if t["name"] == name]
-            best = best_on_validation(run_dirs)
-            others = [str(r) for r in run_dirs if r != best]
-            subprocess.run(
-                [
-                    sys.executable,
-                    str(ROOT / "scripts" / "ship_policy.py"),
-                    str(best),
-                    name,
-                    "--episodes",
-                    str(args.episodes),
-                    "--policies-dir",
-                    args.policies_dir,
-                    "--seed-runs",
-                    *others,
-                ],
-                check=True,
-            )
-        record["ship_wall_s"] = round(time.perf_counter() - ship_start, 1)
-        record["policies"] = args.policies
-        record["seeds"] = args.seeds
-        path = Path(args.policies_dir) / "reproduce.json"
-        path.write_text(json.dumps(record, indent=2) + "\n")
-        if not args.no_results:
-            results = [sys.executable, str(ROOT / "scripts" / "make_results.py")]
-            results += ["--policies", args.policies_dir, "--runs", str(runs)]
-            subprocess.run([*results, "--episodes", str(args.episodes)], check=True)
+        ship_all(args, trials, runs, record)
     print(
         f"reproduce: {len(trials)} trainings in {train_wall_s / 60:.1f} min"
         + (f", {len(failed)} failed" if failed else "")

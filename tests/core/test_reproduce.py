@@ -75,6 +75,7 @@ def test_reproduce_trains_ships_and_stays_on_loopback(tmp_path):
     assert sorted(row["seed"] for row in seeds) == [0, 1]
     record = json.loads((tmp_path / "policies" / "reproduce.json").read_text())
     assert record["trials"] == 2 and record["train_wall_s"] > 0
+    assert sorted(record["runs"]) == ["transport-event-s0", "transport-event-s1"]
 
     # Run again: every trial finds its finished checkpoint and resumes to the same budget, so
     # nothing is trained twice (the logs keep their two rows).
@@ -84,3 +85,11 @@ def test_reproduce_trains_ships_and_stays_on_loopback(tmp_path):
     assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
     for run in runs:
         assert len((run / "log.csv").read_text().splitlines()) == 3
+
+    # --ship-only ships what is trained, without Ray, and says so.
+    shipped_only = subprocess.run(
+        [*command, "--ship-only"], capture_output=True, text=True, env=os.environ, check=False
+    )
+    assert shipped_only.returncode == 0, shipped_only.stdout[-3000:] + shipped_only.stderr[-3000:]
+    record = json.loads((tmp_path / "policies" / "reproduce.json").read_text())
+    assert record["ship_only"] and record["train_wall_s"] is None and record["trials"] == 2
