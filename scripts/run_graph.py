@@ -582,9 +582,16 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
 
-    from et_core.policy import load_policy
+    from et_core.config import load_task_config
+    from et_core.policy import PolicyError, load_policy
 
-    policy = load_policy(args.policy)
+    # Check what the nodes will load here, so a bad file is one line, not a node's log entry.
+    try:
+        task_config = load_task_config(args.task)
+        policy = load_policy(args.policy, task_config)
+    except (PolicyError, ValueError, KeyError, OSError) as error:
+        print(f"run_graph: {error}", file=sys.stderr)
+        return 2
     if args.comm_mode and policy.comm_mode != args.comm_mode:
         print(
             f"run_graph: {args.policy} was trained with comm mode {policy.comm_mode}, "

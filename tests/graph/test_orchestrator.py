@@ -1,9 +1,17 @@
-"""The orchestrator's service calls: a request that got no answer is sent again."""
+"""The orchestrator: a service request that got no answer is sent again; a bad policy or
+config is refused in one line before any node starts."""
 
 from __future__ import annotations
 
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
-from run_graph import Graph, GraphOptions
+from run_graph import ROOT, Graph, GraphOptions
+
+POLICIES = ROOT / "policies"
 
 
 @pytest.fixture
@@ -49,3 +57,47 @@ def test_a_request_without_an_answer_is_sent_again(orchestrator, capsys):
     assert answer.success and answer.message == "set"
     assert served and all(goal == (1.0, 2.0) for goal in served)
     assert "sending the request again" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("make_args", "message"),
+    [
+        (lambda tmp: ["--policy", str(POLICIES / "transport-event")], "task is 'transport'"),
+        (lambda tmp: ["--task", str(_write(tmp / "bad.yaml", "task: ["))], "not valid YAML"),
+        (lambda tmp: ["--policy", str(_corrupt_policy(tmp))], "SHA-256 differs"),
+    ],
+    ids=["wrong-task-policy", "bad-yaml", "corrupted-weights"],
+)
+def test_a_bad_policy_or_config_is_one_line_and_exit_2(tmp_path, make_args, message):
+    result = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "scripts" / "run_graph.py"),
+            "--episodes",
+            "1",
+            "--no-record",
+            "--out",
+            str(tmp_path / "out"),
+            *make_args(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+    )
+    assert result.returncode == 2, result.stderr
+    assert message in result.stderr and "Traceback" not in result.stderr
+    assert result.stderr.startswith("run_graph: ")
+
+
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+def _corrupt_policy(tmp: Path) -> Path:
+    target = tmp / "policy"
+    target.mkdir()
+    shutil.copy2(POLICIES / "pushing-event" / "policy.json", target / "policy.json")
+    (target / "actor.pt").write_bytes(b"garbage")
+    return target
