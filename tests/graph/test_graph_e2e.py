@@ -206,6 +206,9 @@ def test_bad_input_is_rejected_and_the_graph_goes_on(graph, tiny_pushing_policy)
     for _ in range(5):
         publisher.publish(nan_pose)
         graph.spin_for(0.1)
+    for absurd in ((1e300, 0.0), (float("nan"), 0.0)):  # refused by both, named
+        with pytest.raises(RuntimeError, match="goal"):
+            graph.set_goal(*absurd)
     graph.set_goal(2.0, 0.5)  # the goal service of simulator and server
     from et_interfaces.srv import ResetEpisode
 

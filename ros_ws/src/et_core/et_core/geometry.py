@@ -20,3 +20,17 @@ def rotate(x: torch.Tensor, y: torch.Tensor, cos: torch.Tensor, sin: torch.Tenso
 def to_frame(x: torch.Tensor, y: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor):
     """Express the world vector (x, y) in a frame rotated by the given angle (inverse rotation)."""
     return cos * x + sin * y, -sin * x + cos * y
+
+
+MAX_GOAL_DISTANCE_M = 100.0
+"""A goal farther than this from the origin is refused: no motion-capture volume is that large,
+and a far goal (1e300) would turn every observation into an overflow."""
+
+
+def goal_problem(x_m: float, y_m: float) -> str | None:
+    """Why ``(x_m, y_m)`` is not a usable goal, or None if it is."""
+    if not (math.isfinite(x_m) and math.isfinite(y_m)):
+        return f"goal must be finite, got ({x_m}, {y_m})"
+    if math.hypot(x_m, y_m) > MAX_GOAL_DISTANCE_M:
+        return f"goal ({x_m:g}, {y_m:g}) m is more than {MAX_GOAL_DISTANCE_M:g} m from the origin"
+    return None

@@ -10,11 +10,11 @@ published on ``/et/comm_cost``; every request is logged on ``/et/comm_events``.
 
 from __future__ import annotations
 
-import math
 import sys
 
 import rclpy
 from et_core.config import load_task_config
+from et_core.geometry import goal_problem
 from et_core.mocap import POSE_RELIABILITY_CHOICES, yaw_from_quaternion
 from et_interfaces.msg import CommCost, CommEvent, PayloadBroadcast, StepTick
 from et_interfaces.srv import RequestFields, ResetEpisode, SetGoal
@@ -159,8 +159,10 @@ class ServerNode(Node):
 
     def on_set_goal(self, request: SetGoal.Request, response: SetGoal.Response):
         goal = (float(request.x_m), float(request.y_m))
-        if not all(math.isfinite(v) for v in goal):
-            response.success, response.message = False, f"goal must be finite, got {goal}"
+        problem = goal_problem(*goal)
+        if problem is not None:
+            response.success, response.message = False, problem
+            self.get_logger().warning(f"set_goal refused: {problem}")
             return response
         self.logic.builder.set_goal(*goal)
         response.success, response.message = True, f"goal set to {goal} m"

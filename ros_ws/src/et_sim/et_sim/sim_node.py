@@ -22,6 +22,7 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from et_core.config import load_task_config
+from et_core.geometry import goal_problem
 from et_core.mocap import POSE_RELIABILITY_CHOICES, quaternion_from_yaw
 from et_interfaces.msg import AgentStep, EpisodeResult, StepTick
 from et_interfaces.srv import ResetEpisode, SetGoal
@@ -299,8 +300,10 @@ class SimNode(Node):
 
     def on_set_goal(self, request: SetGoal.Request, response: SetGoal.Response):
         goal = (float(request.x_m), float(request.y_m))
-        if not all(math.isfinite(v) for v in goal):
-            response.success, response.message = False, f"goal must be finite, got {goal}"
+        problem = goal_problem(*goal)
+        if problem is not None:
+            response.success, response.message = False, problem
+            self.get_logger().warning(f"set_goal refused: {problem}")
             return response
         for team in self.teams:
             team.sim.world.goal_m = goal  # in the team's frame
