@@ -77,6 +77,11 @@ def main(args: list[str] | None = None) -> None:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # A message taken while a signal shuts the context down cannot be converted ("Unable
+        # to convert call argument"): not an error at shutdown, a real one otherwise.
+        if rclpy.ok():
+            raise
     except (PolicyError, ValueError) as error:
         print(f"agent_group: {error}", file=sys.stderr)
         code = 2

@@ -118,6 +118,11 @@ def main(args: list[str] | None = None) -> None:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # A message taken while a signal shuts the context down cannot be converted ("Unable
+        # to convert call argument"): not an error at shutdown, a real one otherwise.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.recorder.finish()  # the file is complete whatever stopped us

@@ -308,6 +308,11 @@ def main(args: list[str] | None = None) -> None:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # A message taken while a signal shuts the context down cannot be converted ("Unable
+        # to convert call argument"): not an error at shutdown, a real one otherwise.
+        if rclpy.ok():
+            raise
     except ValueError as error:  # a bad parameter or task config: say which, exit 2
         print(f"et_server: {error}", file=sys.stderr)
         code = 2
