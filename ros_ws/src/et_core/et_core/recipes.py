@@ -38,6 +38,23 @@ _PUSHING = [
     "--max-wall-s", "1800",
 ]  # fmt: skip
 
+# Pushing, fixed schedules low and none: the earlier recipe, which produced the shipped low and
+# none policies. 16 parallel episodes, one update of 1024 per parallel step (replay ratio ~64),
+# Gaussian exploration, one critic; 45 minutes of one core. The fast recipe above learned
+# neither in 38,400 episodes (best seeds 0.23 and 0.00 on evaluation, docs/experiments.md).
+_PUSHING_SLOW = [
+    "--num-envs", "16",
+    "--updates-per-step", "1",
+    "--batch-size", "1024",
+    "--episodes", "1000000",
+    "--max-wall-s", "2700",
+    "--learning-starts", "20000",
+    "--eval-every", "320",
+    "--eval-episodes", "200",
+    "--checkpoint-every", "320",
+    "--threads", "1",
+]  # fmt: skip
+
 # Transport (Table I): the recipe of the shipped transport policies (batch 256), 16 parallel
 # episodes, 2 updates per step, 10 minutes of one core.
 _TRANSPORT = [
@@ -56,7 +73,8 @@ RECIPES: dict[str, list[str]] = {
     f"{task}-{mode}": ["--task", task, "--comm-mode", mode, *flags]
     for task, modes, flags in (
         ("transport", ("event", "high"), _TRANSPORT),
-        ("pushing", ("event", "high", "low", "none"), _PUSHING),
+        ("pushing", ("event", "high"), _PUSHING),
+        ("pushing", ("low", "none"), _PUSHING_SLOW),
     )
     for mode in modes
 }
