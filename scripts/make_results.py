@@ -793,6 +793,20 @@ def main(argv: list[str] | None = None) -> int:
                 if name.startswith(task + "-")
             ]
             lines += ["Logs: " + "; ".join(sources) + ".", ""]
+            budgets = [
+                f"`{name.split('-', 1)[1]}` "
+                + "/".join(f"{int(plots.read_log(p)['episodes'][-1]):,}" for p in logs)
+                for name, (logs, _) in curve_sources.items()
+                if name.startswith(task + "-")
+            ]
+            lines += [
+                (
+                    "Training budgets (episodes per seed): " + "; ".join(budgets) + ". Modes "
+                    "trained with different recipes (`et_core/recipes.py`) have different "
+                    "budgets: compare them at equal episodes, not at the end of each curve."
+                ),
+                "",
+            ]
         for path in figures[key]:
             lines += [f"![{path.stem}]({rel(path, base)})", ""]
 

@@ -240,8 +240,8 @@ def plot_learning_curves(
         ax.set_title(f"{title}: {heading}" if title else heading.capitalize())
         fig.supxlabel(
             f"train: with exploration noise, moving average over {smooth_episodes:.0f} episodes;"
-            " evaluation: deterministic policy on seeded episodes; lines: mean over seeds,"
-            " shaded bands: min-max over seeds",
+            " evaluation: deterministic policy on seeded episodes\n"
+            "lines: mean over seeds; shaded bands: min-max over seeds",
             fontsize=7,
             color="0.35",
         )
