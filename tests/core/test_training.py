@@ -495,6 +495,7 @@ def test_replay_buffer_rebuilds_the_observations_exactly():
         actions = torch.rand(3, 3, env.action_dim, generator=generator) * 2 - 1
         state, mask = env.full_state(), env.held_mask
         result = env.step(actions)
+        assert torch.equal(result.state, env.full_state())  # what the trainer stores
         buffer.add(state, mask, actions, result.reward, env.full_state(), env.held_mask, 0.99)
         seen.append((obs, result.obs))
         obs = result.obs

@@ -205,7 +205,7 @@ class Trainer:
             else:
                 actions = self.learner.act(obs, self.noise_generator, explore=True)
             result = env.step(to_env_actions(actions, env))
-            next_state, next_mask = env.full_state(), env.held_mask
+            next_state, next_mask = result.state, env.held_mask
             done = result.done
             pending.append((state, mask, actions, result.reward))
             self._store_returns(pending, next_state, next_mask, done)
@@ -299,6 +299,10 @@ class Trainer:
         """Restore parameters, optimisers, counters, generators and the replay buffer: the
         resumed run continues exactly as the uninterrupted one would have."""
         state = torch.load(path, map_location="cpu", weights_only=False)
+        if "buffer" not in state:
+            raise ValueError(
+                f"checkpoint {path} has no replay buffer (written by an older trainer)"
+            )
         saved = state["train_config"]
         current = dataclasses.asdict(self.config)
         for key in (
@@ -323,10 +327,6 @@ class Trainer:
         self.noise_generator.set_state(state["noise_generator"])
         self.sample_generator.set_state(state["sample_generator"])
         torch.set_rng_state(state["torch_rng"])
-        if "buffer" not in state:
-            raise ValueError(
-                f"checkpoint {path} has no replay buffer (written by an older trainer)"
-            )
         self.buffer.load_state_dict(state["buffer"])
         self.update_generator.set_state(state["update_generator"])
         self.update_credit = state["update_credit"]
@@ -582,12 +582,18 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     return parser.parse_args(rest)
 
 
-def run(args: argparse.Namespace, on_row: Callable[[dict[str, Any]], None] | None = None) -> Path:
-    """Train (resuming from ``OUT/checkpoint.pt`` with ``--resume``); returns the policy dir."""
+def make_trainer(args: argparse.Namespace) -> Trainer:
+    """The trainer the CLI arguments describe, restored from ``OUT/checkpoint.pt`` with
+    ``--resume``. Raises ValueError/KeyError/FileNotFoundError naming a bad flag or file."""
     trainer = Trainer(build_config(args), args.out)
     if args.resume:
         trainer.load_checkpoint(Path(args.out) / "checkpoint.pt")
-    return trainer.train(progress=not args.no_progress, on_row=on_row)
+    return trainer
+
+
+def run(args: argparse.Namespace, on_row: Callable[[dict[str, Any]], None] | None = None) -> Path:
+    """Train (resuming with ``--resume``); returns the policy dir."""
+    return make_trainer(args).train(progress=not args.no_progress, on_row=on_row)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -595,10 +601,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         args = parse_args(list(sys.argv[1:] if argv is None else argv))
-        config = build_config(args)
-        trainer = Trainer(config, args.out)
-        if args.resume:
-            trainer.load_checkpoint(Path(args.out) / "checkpoint.pt")
+        trainer = make_trainer(args)
     except (ValueError, KeyError, FileNotFoundError) as error:
         print(f"et_core.train: {error}", file=sys.stderr)
         return 2

@@ -42,6 +42,9 @@ class StepResult:
     """``(B, N)`` reward (5) of the step just taken."""
     done: bool
     """True once the episode has run its T steps (all episodes run in lockstep)."""
+    state: torch.Tensor
+    """``(B, S)`` the critic's state after the step (:meth:`TaskEnv.full_state`), from which
+    ``obs`` was built."""
 
 
 class TaskEnv:
@@ -224,7 +227,9 @@ class TaskEnv:
             reward = reward - self.config.comm.penalty_lambda * comm_penalty(c, d).to(self.dtype)
         self.held_mask = self._mask_for_step(self.step_count, actions)
         done = self.step_count >= self.config.timing.episode_steps
-        return StepResult(obs=self.observe(), reward=reward, done=done)
+        state = self.full_state()
+        obs = self.observation_from_state(state, self.held_mask)
+        return StepResult(obs=obs, reward=reward, done=done, state=state)
 
     def final_distance(self) -> torch.Tensor:
         """``(B,)`` distance of the payload to its goal now [m]."""
