@@ -542,6 +542,33 @@ def test_binary_gate_leaves_the_run_time_policy_eqs_2_to_4():
     assert torch.equal(env.held_mask, expected)
 
 
+def test_exact_request_cost_is_the_rewards_request_term_with_its_gradient():
+    """``exact_request_cost``: the learner's own-request reward is exactly the eq. (5) term of
+    the environment's reward for the sampled requests (times the reward scale), and its
+    gradient lowers every request logit."""
+    from et_core.envs import make_env
+    from et_core.maddpg import MADDPG
+
+    env = make_env(load_task_config("pushing"), 32, comm_mode="event")
+    config = dataclasses.replace(LEARNING, exact_request_cost=True)
+    lam = env.config.comm.penalty_lambda
+    learner = MADDPG(3, env.obs_dim, env.state_dim, env.action_dim, 2, config, request_cost=lam)
+    obs = env.reset(list(range(32)))
+    actions, logits = learner._training_actions(learner.actor, obs, torch.Generator().manual_seed(0))
+    own = learner._own_request_reward(actions)  # (N, B)
+    reward = env.step(to_env(actions.detach(), env)).reward  # (B, N)
+    moved = torch.linalg.vector_norm(env.goal() - env.payload_position(), dim=-1)
+    request_term = reward + moved.unsqueeze(1)
+    assert torch.allclose(own.t().detach(), request_term * config.reward_scale, atol=1e-6)
+    assert float(request_term.min()) < float(request_term.max()) <= 0.0  # requests vary
+    (grad,) = torch.autograd.grad(own.sum(), logits)
+    assert bool((grad[..., 2:] < 0).all()) and bool((grad[..., :2] == 0).all())
+    off = MADDPG(3, env.obs_dim, env.state_dim, env.action_dim, 2, LEARNING, request_cost=lam)
+    assert bool((off._own_request_reward(actions) == 0).all())  # flag off: the paper's critic
+    with pytest.raises(ValueError, match="exact_request_cost needs comm_gate='binary'"):
+        dataclasses.replace(LEARNING, comm_gate="gaussian", exact_request_cost=True)
+
+
 def to_env(policy_actions, env):
     from et_core.policy import to_env_actions
 

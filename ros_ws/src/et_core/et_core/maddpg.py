@@ -84,6 +84,11 @@ class MADDPGConfig:
     """Validate and export the target actor (the Polyak average of the recent actors, tau per
     actor update) instead of the online one: measured far steadier from one check to the next
     (docs/experiments.md)."""
+    exact_request_cost: bool = False
+    """Event mode: the critic learns Q minus the step's own request cost ``-lambda * (number of
+    requests)`` of eq. (5), which is known exactly, and the actor gets that cost's gradient
+    through the (binary, straight-through) gate directly instead of through the critic's
+    estimate of a 0.01-per-request difference."""
     n_step: int = 1
     """Critic targets from n-step returns ``sum_k gamma^k r_{t+k} + gamma^n Q'(s_{t+n})``
     (truncated at the episode's end); 1 is the paper's one-step target."""
@@ -95,6 +100,8 @@ class MADDPGConfig:
             raise ValueError(f"n_step must be >= 1, got {self.n_step}")
         if self.policy_delay < 1:
             raise ValueError(f"policy_delay must be >= 1, got {self.policy_delay}")
+        if self.exact_request_cost and self.comm_gate != "binary":
+            raise ValueError("exact_request_cost needs comm_gate='binary' (a +-1 request sample)")
         if self.gate_temperature <= 0:
             raise ValueError(f"gate_temperature must be > 0, got {self.gate_temperature}")
 
@@ -211,8 +218,12 @@ class MADDPG:
         action_dim: int,
         control_dim: int,
         config: MADDPGConfig,
+        request_cost: float = 0.0,
     ) -> None:
+        """``request_cost``: the reward lost per request (eq. 5's lambda in event mode, else 0);
+        used only with ``config.exact_request_cost``."""
         self.config = config
+        self.request_cost = request_cost if config.exact_request_cost else 0.0
         self.num_agents, self.action_dim, self.control_dim = num_agents, action_dim, control_dim
         n = num_agents
         heads = 2 if config.twin_critics else 1
@@ -271,6 +282,15 @@ class MADDPG:
         noise = torch.randn(actions.shape, generator=generator) * std
         return torch.clamp(actions + noise, -1.0, 1.0)
 
+    def _own_request_reward(self, actions: torch.Tensor) -> torch.Tensor:
+        """``actions (B, N, A) -> (N, B)``: each agent's scaled reward for its own requests,
+        ``-lambda * #(c, d > 0)`` (eq. 5), differentiable through the straight-through gate
+        (``(a + 1) / 2`` is the request indicator of a +-1 sample). Zero when not in use."""
+        if self.request_cost == 0.0:
+            return torch.zeros(actions.shape[1], actions.shape[0], dtype=actions.dtype)
+        requests = ((actions[..., self.control_dim :] + 1.0) * 0.5).sum(dim=-1)  # (B, N)
+        return -(self.request_cost * self.config.reward_scale) * requests.t()
+
     def _joint_views(self, actions: torch.Tensor) -> torch.Tensor:
         """``actions (B, N, A) -> (N, B, N*A)``: every critic's copy of the joint action."""
         joint = actions.flatten(1)
@@ -302,7 +322,10 @@ class MADDPG:
                 smoothed = (next_actions[..., :k] + noise).clamp(-1.0, 1.0)
                 next_actions = torch.cat([smoothed, next_actions[..., k:]], dim=-1)
             target_q = self.target_critic(next_state, self._joint_views(next_actions))
-            target = rewards + discounts * target_q.min(dim=0).values
+            # exact_request_cost: Q = own request reward + critic, so the critic's target is the
+            # return less this step's known request cost, plus the next step's.
+            next_q = target_q.min(dim=0).values + self._own_request_reward(next_actions)
+            target = rewards - self._own_request_reward(actions) + discounts * next_q
         q = self.critic(state, self._joint_views(actions))  # (H, N, B)
         critic_loss = F.mse_loss(q, target.expand_as(q), reduction="none").mean(dim=-1).sum()
         self.critic_optim.zero_grad(set_to_none=True)
@@ -341,6 +364,7 @@ class MADDPG:
         eye = torch.eye(n, dtype=torch.bool).view(n, 1, n, 1)  # critic i, batch, agent j, dim
         mixed = torch.where(eye, policy_actions.unsqueeze(0), actions.unsqueeze(0))  # (N, B, N, A)
         q_policy = self.critic(state, mixed.flatten(2), heads=1)[0]
+        q_policy = q_policy + self._own_request_reward(policy_actions)
         if self.binary_gate:
             penalty = torch.cat([policy_actions[..., :k], logits[..., k:]], dim=-1).pow(2)
         else:

@@ -158,6 +158,9 @@ class Trainer:
             self.action_dim,
             env.control_dim,
             config.maddpg,
+            request_cost=self.task_config.comm.penalty_lambda
+            if config.comm_mode == "event"
+            else 0.0,
         )
         self.buffer = ReplayBuffer(
             config.maddpg.buffer_size,
