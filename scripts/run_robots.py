@@ -142,6 +142,9 @@ class RobotRun:
     rig: RigConfig
     final_payload: tuple[float, float] | None = None
     commands: dict[str, list] = field(default_factory=dict)
+    reset_clients: dict[str, object] = field(default_factory=dict)
+    """Robot name -> its agent's e-stop reset client (made once: a client made again for each
+    call can miss its first answers while DDS matches it)."""
 
 
 def start(rig: RigConfig, log_dir: Path, record: str | None) -> RobotRun:
@@ -232,9 +235,37 @@ def launch_nodes(run: RobotRun) -> None:
                 "-p",
                 f"estop_timeout_s:={rig.estop_timeout_s}",
                 "-r",
-                f"__node:=et_agent_{robot.name}",
+                f"__node:={agent_node_name(robot)}",
             ],
         )
+
+
+def agent_node_name(robot: RobotSpec) -> str:
+    """The agent node of ``robot`` (unique per robot)."""
+    return f"et_agent_{robot.name}"
+
+
+def reset_estop(run: RobotRun, timeout_s: float = 5.0) -> dict[str, tuple[bool, str]]:
+    """Deliberately reset every agent's latched e-stop (``/<agent node>/reset_estop``,
+    std_srvs/Trigger): robot name -> (done, message). Each agent refuses while a stop message
+    arrived within its e-stop timeout."""
+    from std_srvs.srv import Trigger
+
+    results = {}
+    for robot in run.rig.robots:
+        client = run.reset_clients.get(robot.name)
+        if client is None:
+            service = f"/{agent_node_name(robot)}/reset_estop"
+            client = run.reset_clients[robot.name] = run.graph.node.create_client(Trigger, service)
+        deadline = time.monotonic() + timeout_s
+        while not client.service_is_ready() and time.monotonic() < deadline:
+            run.graph.spin_for(0.05)
+        if not client.service_is_ready():
+            results[robot.name] = (False, "reset service not available")
+            continue
+        answer = run.graph.call(client, Trigger.Request(), timeout_s=timeout_s)
+        results[robot.name] = (bool(answer.success), answer.message)
+    return results
 
 
 def wait_agents(run: RobotRun, timeout_s: float = 60.0) -> None:

@@ -554,7 +554,9 @@ def test_exact_request_cost_is_the_rewards_request_term_with_its_gradient():
     lam = env.config.comm.penalty_lambda
     learner = MADDPG(3, env.obs_dim, env.state_dim, env.action_dim, 2, config, request_cost=lam)
     obs = env.reset(list(range(32)))
-    actions, logits = learner._training_actions(learner.actor, obs, torch.Generator().manual_seed(0))
+    actions, logits = learner._training_actions(
+        learner.actor, obs, torch.Generator().manual_seed(0)
+    )
     own = learner._own_request_reward(actions)  # (N, B)
     reward = env.step(to_env(actions.detach(), env)).reward  # (B, N)
     moved = torch.linalg.vector_norm(env.goal() - env.payload_position(), dim=-1)

@@ -15,7 +15,15 @@ from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.rollout import run_episodes
 from run_graph import executable
-from run_robots import RigConfig, RobotSpec, launch_nodes, preflight, start, wait_agents
+from run_robots import (
+    RigConfig,
+    RobotSpec,
+    launch_nodes,
+    preflight,
+    reset_estop,
+    start,
+    wait_agents,
+)
 
 POLICY = Path(__file__).resolve().parents[2] / "policies" / "pushing-event"
 
@@ -194,8 +202,31 @@ def test_estop_heartbeat_and_watchdog_stop_the_robots(tmp_path):
         t = time.monotonic()
         rig.graph.spin_for(1.5)
         assert all(u == 0.0 for u in rig.commands_since(t + 0.3))
-        # Released: it drives again. Then the heartbeat dies: zeros again.
+        # Latched: a reset is refused while the e-stop still says stop, and a "released"
+        # heartbeat alone does not release it.
+        refused = reset_estop(rig.run)
+        assert all(not done and "refused" in why for done, why in refused.values()), refused
         rig.estop_engaged = False
+        t = time.monotonic()
+        rig.graph.spin_for(1.5)
+        assert all(u == 0.0 for u in rig.commands_since(t))
+        # The deliberate reset: it drives again. Then the heartbeat dies: zeros again.
+        reset = reset_estop(rig.run)
+        assert all(done for done, _ in reset.values()), reset
+        t = time.monotonic()
+        rig.graph.spin_for(1.5)
+        assert any(abs(u) > 1e-3 for u in rig.commands_since(t))
+        # A second e-stop source says stop once while the heartbeat keeps saying "released":
+        # latched, the robots stay at zero until the next deliberate reset.
+        from std_msgs.msg import Bool
+
+        second = rig.graph.node.create_publisher(Bool, "/et/estop", 10)
+        rig.graph.spin_for(0.5)
+        second.publish(Bool(data=True))
+        t = time.monotonic()
+        rig.graph.spin_for(1.5)
+        assert all(u == 0.0 for u in rig.commands_since(t + 0.3))
+        assert all(done for done, _ in reset_estop(rig.run).values())
         t = time.monotonic()
         rig.graph.spin_for(1.5)
         assert any(abs(u) > 1e-3 for u in rig.commands_since(t))

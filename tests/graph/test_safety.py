@@ -35,17 +35,33 @@ def test_watchdog_stops_on_stale_inputs(stale):
     assert u.tolist() == [0.0, 0.0] and any("stale" in r for r in reasons)
 
 
-def test_estop_is_latched_and_needs_a_heartbeat():
+def test_estop_is_latched_until_a_deliberate_reset_and_needs_a_heartbeat():
     layer = live_layer()
     layer.on_estop(10.1, engaged=True)
-    assert layer.filter(10.2, np.array([0.2, 0.0]))[1] == ["e-stop engaged"]
-    layer.on_estop(10.3, engaged=False)
-    layer.on_broadcast(10.3)
-    layer.on_answer(10.3)
-    layer.on_pose(10.3, 0.0, 0.0)
-    assert layer.filter(10.35, np.array([0.2, 0.0]))[1] == []
+    assert layer.filter(10.2, np.array([0.2, 0.0]))[1] == ["e-stop engaged (latched until reset)"]
+    # A "released" heartbeat (another publisher, or the same) never releases it.
+    for t in (10.3, 10.4, 10.9):
+        layer.on_estop(t, engaged=False)
+        for feed in (layer.on_broadcast, layer.on_answer):
+            feed(t)
+        layer.on_pose(t, 0.0, 0.0)
+    assert layer.filter(10.95, np.array([0.2, 0.0]))[0].tolist() == [0.0, 0.0]
+    # A reset is refused while a source still asserts stop (a stop message within the timeout).
+    layer.on_estop(11.0, engaged=True)
+    layer.on_estop(11.05, engaged=False)
+    done, why = layer.reset_estop(11.1)
+    assert not done and "refused" in why
+    assert layer.filter(11.1, np.array([0.2, 0.0]))[1] == ["e-stop engaged (latched until reset)"]
+    # Once the stop source has gone quiet for the timeout, the deliberate reset releases it.
+    for t in (11.3, 11.6):
+        layer.on_estop(t, engaged=False)
+        for feed in (layer.on_broadcast, layer.on_answer):
+            feed(t)
+        layer.on_pose(t, 0.0, 0.0)
+    assert layer.reset_estop(11.6) == (True, "e-stop reset")
+    assert layer.filter(11.65, np.array([0.2, 0.0]))[1] == []
     # The heartbeat stops: the robots stop too.
-    u, reasons = layer.filter(10.9, np.array([0.2, 0.0]))
+    u, reasons = layer.filter(12.2, np.array([0.2, 0.0]))
     assert u.tolist() == [0.0, 0.0] and any("e-stop heartbeat lost" in r for r in reasons)
 
 

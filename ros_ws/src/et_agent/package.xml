@@ -10,6 +10,8 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <exec_depend>et_core</exec_depend>
   <exec_depend>et_interfaces</exec_depend>
 

@@ -29,6 +29,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Bool
+from std_srvs.srv import Trigger
 
 from et_agent.agent_logic import AgentLogic
 from et_agent.safety import SafetyConfig, SafetyLayer
@@ -131,7 +132,15 @@ class AgentNode(Node):
             reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL,
         )
-        self.create_subscription(Bool, p("estop_topic", "/et/estop").value, self.on_estop, latched)
+        # Every e-stop publisher must be heard, whatever its QoS: the latched (transient-local,
+        # reliable) subscription gets a stop published before we started, and a best-effort
+        # volatile one matches every other publisher (a volatile or best-effort publisher does
+        # not match the latched subscription, and its stop would be silently lost).
+        estop_topic = p("estop_topic", "/et/estop").value
+        self.create_subscription(Bool, estop_topic, self.on_estop, latched)
+        self.create_subscription(Bool, estop_topic, self.on_estop, qos_profile_sensor_data)
+        # The deliberate reset of the latched e-stop (refused while a source still says stop).
+        self.create_service(Trigger, "~/reset_estop", self.on_reset_estop)
         self.create_timer(0.1, self.safety_watchdog, clock=self.steady)
         self.safety_reasons: list[str] = []
         return SafetyLayer(config)
@@ -143,6 +152,15 @@ class AgentNode(Node):
         if msg.data and not self.safety.state.estop_engaged:
             self.get_logger().error("e-stop engaged: stopping")
         self.safety.on_estop(self.now_s(), msg.data)
+
+    def on_reset_estop(self, request: Trigger.Request, response: Trigger.Response):
+        response.success, response.message = self.safety.reset_estop(self.now_s())
+        # (rclpy refuses two severities from one logging call site: two calls.)
+        if response.success:
+            self.get_logger().warning(f"e-stop reset requested: {response.message}")
+        else:
+            self.get_logger().error(f"e-stop reset requested: {response.message}")
+        return response
 
     def safety_watchdog(self) -> None:
         reasons = self.safety.stop_reasons(self.now_s())

@@ -6,8 +6,11 @@ be sent and, when it is zero, why:
 - clamp to the bounds the policy was trained with, and to optional stricter limits;
 - watchdog: zero when the robot's mocap pose, the server's broadcast or the server's answers
   are older than ``stale_after_s`` (0.5 s);
-- e-stop: zero while the latched e-stop says stop, and when its heartbeat is older than
-  ``estop_timeout_s`` (a dead e-stop publisher stops the robots too);
+- e-stop, **latched**: once any source says stop, the robot stays at zero until a deliberate
+  :meth:`SafetyLayer.reset_estop`, which is refused while any source still asserts stop (its
+  latest message within ``estop_timeout_s`` says stop); a "released" heartbeat never releases
+  it. Zero as well when every heartbeat is older than ``estop_timeout_s`` (a dead e-stop
+  publisher stops the robots too);
 - geofence: zero when the robot's mocap position leaves the workspace rectangle.
 """
 
@@ -50,7 +53,13 @@ class SafetyState:
     broadcast_s: float | None = None
     answer_s: float | None = None
     estop_s: float | None = None
+    """Latest e-stop message from any source (the heartbeat)."""
     estop_engaged: bool = False
+    """Latched: set by any stop message, cleared only by :meth:`SafetyLayer.reset_estop`."""
+    estop_stop_s: float | None = None
+    """Latest stop message from any source. (rclpy's message info carries no publisher id, so
+    "a source still asserts stop" is "a stop message arrived within ``estop_timeout_s``"; an
+    e-stop that asserts stop repeats it at its heartbeat rate.)"""
     reasons: list[str] = field(default_factory=list)
 
 
@@ -81,9 +90,22 @@ class SafetyLayer:
         self.state.answer_s = now_s
 
     def on_estop(self, now_s: float, engaged: bool) -> None:
-        """Latched: an engaged e-stop stays engaged until a message releases it."""
+        """An e-stop message from any source: a heartbeat; if ``engaged``, it latches the stop.
+        A release message never clears the latch."""
         self.state.estop_s = now_s
-        self.state.estop_engaged = bool(engaged)
+        if engaged:
+            self.state.estop_engaged = True
+            self.state.estop_stop_s = now_s
+
+    def reset_estop(self, now_s: float) -> tuple[bool, str]:
+        """A deliberate reset of the latched e-stop: ``(done, why)``. Refused while a source
+        still asserts stop (a stop message within ``estop_timeout_s``)."""
+        last_stop = self.state.estop_stop_s
+        if last_stop is not None and now_s - last_stop <= self.config.estop_timeout_s:
+            return False, f"refused: a stop message arrived {now_s - last_stop:.2f} s ago"
+        was = self.state.estop_engaged
+        self.state.estop_engaged = False
+        return True, "e-stop reset" if was else "e-stop was not engaged"
 
     # ---- decision -------------------------------------------------------------------------
     def stop_reasons(self, now_s: float) -> list[str]:
@@ -104,8 +126,8 @@ class SafetyLayer:
                 reasons.append("no e-stop heartbeat yet")
             elif now_s - s.estop_s > c.estop_timeout_s:
                 reasons.append(f"e-stop heartbeat lost ({now_s - s.estop_s:.2f} s)")
-            elif s.estop_engaged:
-                reasons.append("e-stop engaged")
+            if s.estop_engaged:
+                reasons.append("e-stop engaged (latched until reset)")
         if c.workspace is not None and s.pose_xy is not None:
             x_min, y_min, x_max, y_max = c.workspace
             x, y = s.pose_xy
