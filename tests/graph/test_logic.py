@@ -11,7 +11,7 @@ from et_agent.agent_logic import AgentLogic
 from et_core.config import load_task_config
 from et_core.envs import make_env
 from et_core.heuristics import pushing_heuristic
-from et_core.mocap import PoseTrack
+from et_core.mocap import REJECTION_REASONS, PoseRejected, PoseTrack
 from et_core.observation import WorldEstimate, assemble_observation
 from et_server.server_logic import ObservationServer, Snapshot
 from et_sim.sim_logic import PushingSimulation, mocap_stamps
@@ -168,11 +168,63 @@ def test_stale_robot_is_not_delivered(pushing):
 def test_pose_track_estimates_velocity_and_unwraps_yaw():
     track = PoseTrack(window=2)
     track.add(0.0, 1.0, 2.0, math.pi - 0.01)
-    track.add(0.5, 1.5, 1.0, -math.pi + 0.01)  # crossed +-pi: yaw rate +0.04 rad/s, not -12
+    track.add(0.5, 1.25, 1.5, -math.pi + 0.01)  # crossed +-pi: yaw rate +0.04 rad/s, not -12
     _, _, velocity, yaw_rate = track.estimate()
-    assert np.allclose(velocity, [1.0, -2.0]) and yaw_rate == pytest.approx(0.04)
+    assert np.allclose(velocity, [0.5, -1.0]) and yaw_rate == pytest.approx(0.04)
     with pytest.raises(ValueError, match="older"):
         track.add(0.2, 0.0, 0.0, 0.0)
+
+
+def test_pose_sanity_rejects_and_counts_every_reason(pushing):
+    """Each implausible sample is rejected with its reason, counted per body and reason, and
+    the track keeps its good pose."""
+    server = ObservationServer(pushing, BODIES)
+    for name in BODIES:
+        assert server.on_pose(name, 1.0, 0.0, 0.0, 0.0, now_s=1.0) is None
+    # (stamp [s], x [m], yaw [rad], quaternion norm)
+    bad = {
+        "non-finite": (1.01, math.inf, 0.0, 1.0),
+        "negative stamp": (-3.0, 0.0, 0.0, 1.0),
+        "bad quaternion": (1.01, 0.0, 0.0, 0.0),
+        "future stamp": (1e9, 0.0, 0.0, 1.0),
+        "jump": (1.01, 1e12, 0.0, 1.0),
+        "out of order": (0.5, 0.0, 0.0, 1.0),
+    }
+    assert set(bad) == set(REJECTION_REASONS)
+    for reason, (stamp, x, yaw, norm) in bad.items():
+        error = server.on_pose("robot_1", stamp, x, 0.0, yaw, now_s=1.0, quaternion_norm=norm)
+        assert error and f"({reason}, 1 so far)" in error, error
+        assert server.last_rejection == ("robot_1", reason)
+    assert server.rejections == {("robot_1", r): 1 for r in bad}
+    assert server.rejected_poses == len(bad)
+    assert server.tracks["robot_1"].estimate()[0].tolist() == [0.0, 0.0]
+    assert server.on_pose("robot_1", 1.05, 0.01, 0.0, 0.0, now_s=1.05) is None  # moves on
+    # Logging is throttled per body and reason: the first, then one per second.
+    assert server.log_due(("robot_1", "jump"), 0.0)
+    assert not server.log_due(("robot_1", "jump"), 0.5)
+    assert server.log_due(("robot_1", "out of order"), 0.5)
+    assert server.log_due(("robot_1", "jump"), 1.01)
+
+
+def test_a_single_bad_sample_cannot_freeze_a_track(pushing):
+    """A payload pose stamped far in the future, accepted where the receiver's clock is not on
+    the stamps' time base (a lockstep simulator's /clock): the real poses after it agree with
+    each other, so after ``reseed_after`` of them the track restarts from them."""
+    track = PoseTrack(window=2, limits=pushing.mocap)
+    track.add(0.0, 0.0, 0.0, 0.0)
+    track.add(1e9, 0.0, 0.0, 0.0)  # the bad sample
+    for k in range(1, pushing.mocap.reseed_after):
+        with pytest.raises(PoseRejected, match="older"):
+            track.add(0.01 * k, 0.001 * k, 0.0, 0.0)
+    track.add(0.01 * pushing.mocap.reseed_after, 0.001 * pushing.mocap.reseed_after, 0.0, 0.0)
+    xy, _, velocity, _ = track.estimate()
+    assert track.reseeds == 1 and track.last_stamp == pytest.approx(0.03)
+    assert np.allclose(xy, [0.003, 0.0]) and np.allclose(velocity, [0.1, 0.0])
+    # A teleport (1e12 m) is a jump; real samples after it keep the track going without reseed.
+    with pytest.raises(PoseRejected, match="moved"):
+        track.add(0.04, 1e12, 0.0, 0.0)
+    track.add(0.05, 0.005, 0.0, 0.0)
+    assert track.reseeds == 1 and track.last_stamp == pytest.approx(0.05)
 
 
 def test_agent_schedules_and_event_requests(pushing, tmp_path):

@@ -295,6 +295,33 @@ class PushingEpisodeConfig:
 
 
 @dataclass(frozen=True)
+class MocapConfig:
+    """Plausibility of motion-capture poses (the graph's servers; training never sees them).
+    Every value is ours (the paper's demo does not say how it filtered its mocap); a task YAML
+    may set them in a ``mocap:`` section, and a policy recorded without one gets these."""
+
+    max_body_speed_mps: float = 2.0
+    """A pose farther from the body's last one than this speed allows (plus the slack) is a
+    jump, rejected [m/s]; 10x the robots' top speed, so real motion never trips it."""
+    jump_slack_m: float = 0.05
+    """Distance allowed on top of the speed bound, for measurement noise between samples [m]."""
+    max_stamp_ahead_s: float = 0.5
+    """A pose stamped more than this ahead of the receiver's clock is rejected [s]."""
+    quaternion_tolerance: float = 0.05
+    """A quaternion whose norm differs from 1 by more than this is rejected."""
+    reseed_after: int = 3
+    """This many consecutive rejected (out of order or jump) samples that agree with each
+    other restart the track from them: one bad accepted sample cannot freeze a track."""
+
+    def validate(self, key: str) -> None:
+        _positive(self.max_body_speed_mps, f"{key}.max_body_speed_mps")
+        _non_negative(self.jump_slack_m, f"{key}.jump_slack_m")
+        _positive(self.max_stamp_ahead_s, f"{key}.max_stamp_ahead_s")
+        _positive(self.quaternion_tolerance, f"{key}.quaternion_tolerance")
+        _require(self.reseed_after >= 2, f"{key}.reseed_after", "must be >= 2 samples")
+
+
+@dataclass(frozen=True)
 class PushingConfig:
     """Cooperative pushing with actuator failure (paper V-B, Table II)."""
 
@@ -311,6 +338,8 @@ class PushingConfig:
     """Success: final payload position within this distance of the goal [m]."""
     gravity_mps2: float = 9.81
     """Gravitational acceleration [m/s^2]."""
+    mocap: MocapConfig = MocapConfig()
+    """Mocap pose plausibility in the graph."""
 
     @property
     def num_agents(self) -> int:
@@ -318,6 +347,7 @@ class PushingConfig:
 
     def validate(self) -> None:
         _require(self.task == "pushing", "task", f"must be 'pushing', got {self.task!r}")
+        self.mocap.validate("mocap")
         self.timing.validate("timing")
         self.payload.validate("payload")
         self.robots.validate("robots")
@@ -429,6 +459,10 @@ def load_task_config(
         except yaml.YAMLError as error:
             raise ConfigError(f"{path}: not valid YAML: {error}") from error
     if overrides:
+        try:  # complete the sections the YAML leaves to their defaults, so overrides reach them
+            data = config_to_dict(config_from_dict(data))
+        except ConfigError:
+            pass  # the YAML itself is wrong: reported below, after the overrides
         data = apply_overrides(data, overrides)
     try:
         return config_from_dict(data)

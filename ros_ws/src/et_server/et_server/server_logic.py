@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from et_core.config import PushingConfig
-from et_core.mocap import PoseTrack
+from et_core.mocap import PoseRejected, PoseTrack
 from et_core.observation import SnapshotBuilder, WorldEstimate
 
 
@@ -78,7 +78,9 @@ class ObservationServer:
                 f"need {self.num_agents + 1} body names (payload first), got {body_names}"
             )
         self.body_names = list(body_names)
-        self.tracks = {name: PoseTrack(window=velocity_window) for name in body_names}
+        self.tracks = {
+            name: PoseTrack(window=velocity_window, limits=config.mocap) for name in body_names
+        }
         self.builder = SnapshotBuilder(config)
         self.layout = self.builder.layout
         self.applied_input = np.zeros((self.num_agents, 2))
@@ -86,7 +88,11 @@ class ObservationServer:
         self.snapshot: Snapshot | None = None
         self.episode = 0
         self.ledger = CostLedger()
-        self.rejected_poses = 0
+        self.rejections: dict[tuple[str, str], int] = {}
+        """``(body, reason) -> count`` of rejected pose samples (reasons: REJECTION_REASONS)."""
+        self._last_logged: dict[tuple[str, str], float] = {}
+        self.last_rejection: tuple[str, str] | None = None
+        """``(body, reason)`` of the latest rejected pose."""
         self.answered: set[tuple[int, int]] = set()
 
     # ---- inputs ---------------------------------------------------------------------------
@@ -100,17 +106,43 @@ class ObservationServer:
         self.ledger = CostLedger()
         self.answered.clear()
 
-    def on_pose(self, body: str, stamp_s: float, x: float, y: float, yaw: float) -> str | None:
-        """Record a pose; returns an error text (and keeps the old pose) if it is unusable."""
+    def on_pose(
+        self,
+        body: str,
+        stamp_s: float,
+        x: float,
+        y: float,
+        yaw: float,
+        now_s: float | None = None,
+        quaternion_norm: float = 1.0,
+    ) -> str | None:
+        """Record a pose; returns an error text (and keeps the old pose) if it is unusable.
+
+        ``now_s``: the receiver's clock on the stamps' time base, for the future-stamp check."""
         track = self.tracks.get(body)
         if track is None:
             return f"unknown body '{body}'"
         try:
-            track.add(stamp_s, x, y, yaw)
-        except ValueError as error:
-            self.rejected_poses += 1
-            return f"pose of '{body}' rejected: {error}"
+            track.add(stamp_s, x, y, yaw, now_s=now_s, quaternion_norm=quaternion_norm)
+        except PoseRejected as error:
+            key = self.last_rejection = (body, error.reason)
+            self.rejections[key] = self.rejections.get(key, 0) + 1
+            return f"pose of '{body}' rejected ({error.reason}, {self.rejections[key]} so far): {error}"
         return None
+
+    @property
+    def rejected_poses(self) -> int:
+        """Every rejected pose sample so far."""
+        return sum(self.rejections.values())
+
+    def log_due(self, key: tuple[str, str], now_s: float, every_s: float = 1.0) -> bool:
+        """Throttle per ``(body, reason)``: log its first rejection, then one per ``every_s``
+        (each line carries the running count, so nothing is hidden)."""
+        last = self._last_logged.get(key)
+        if last is not None and now_s - last < every_s:
+            return False
+        self._last_logged[key] = now_s
+        return True
 
     def on_applied_input(self, robot: int, u_v: float, u_omega: float) -> str | None:
         if not 0 <= robot < self.num_agents:

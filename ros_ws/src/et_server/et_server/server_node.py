@@ -5,17 +5,21 @@ the robots' applied inputs; on each ``/et/tick`` it waits until every body's pos
 has arrived (or ``snapshot_timeout_s`` of wall time has passed), freezes the snapshot, and
 publishes ``/et/broadcast``. Service ``/et/request_fields`` returns exactly the requested
 (agent, field) values of the snapshot and charges them to the episode's cost (eq. 10), which is
-published on ``/et/comm_cost``; every request is logged on ``/et/comm_events``.
+published on ``/et/comm_cost``; every request is logged on ``/et/comm_events``. Implausible
+pose samples are rejected (``et_core.mocap``), counted per body and reason, logged once per
+second per body and reason, and published on ``/diagnostics`` (1 Hz).
 """
 
 from __future__ import annotations
 
+import math
 import sys
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from et_core.config import load_task_config
 from et_core.geometry import goal_problem
-from et_core.mocap import POSE_RELIABILITY_CHOICES, yaw_from_quaternion
+from et_core.mocap import POSE_RELIABILITY_CHOICES, REJECTION_REASONS, yaw_from_quaternion
 from et_interfaces.msg import CommCost, CommEvent, PayloadBroadcast, StepTick
 from et_interfaces.srv import RequestFields, ResetEpisode, SetGoal
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
@@ -124,6 +128,9 @@ class ServerNode(Node):
         self.pending: StepTick | None = None
         self.pending_since = 0.0
         self.create_timer(0.01, self.try_freeze, clock=self.steady)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.reported_rejections: dict[str, int] = {}
+        self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
         # Re-send the current broadcast to agents that have not asked for this step yet: a
         # late-matched subscription or a lost message must not cost an agent its step.
         self.resend_after_s = float(p("resend_after_s", 0.2).value)
@@ -170,17 +177,45 @@ class ServerNode(Node):
 
     def on_pose(self, body: str, msg: PoseStamped) -> None:
         q = msg.pose.orientation
+        now_s = self.get_clock().now().nanoseconds * 1e-9
         error = self.logic.on_pose(
             body,
             stamp_seconds(msg.header.stamp),
             msg.pose.position.x,
             msg.pose.position.y - self.origin_y_m,
             yaw_from_quaternion(q.x, q.y, q.z, q.w),
+            now_s=now_s,
+            quaternion_norm=math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w),
         )
         if error:
-            self.get_logger().warning(error, throttle_duration_sec=1.0)
+            if self.logic.log_due(self.logic.last_rejection, self.steady_s()):
+                self.get_logger().warning(error)
         elif self.pending is not None:
             self.try_freeze()
+
+    def steady_s(self) -> float:
+        return self.steady.now().nanoseconds * 1e-9
+
+    def publish_diagnostics(self) -> None:
+        """Per body: pose samples rejected so far, by reason (``/diagnostics``, 1 Hz); WARN
+        while a body's rejections grew in the last second."""
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        for body, track in self.logic.tracks.items():
+            counts = {r: self.logic.rejections.get((body, r), 0) for r in REJECTION_REASONS}
+            total = sum(counts.values())
+            grew = total > self.reported_rejections.get(body, 0)
+            self.reported_rejections[body] = total
+            status = DiagnosticStatus(
+                level=DiagnosticStatus.WARN if grew else DiagnosticStatus.OK,
+                name=f"et_server: mocap {body}",
+                message=f"{total} pose samples rejected" if total else "poses ok",
+                hardware_id=body,
+            )
+            status.values = [KeyValue(key=r, value=str(c)) for r, c in counts.items()]
+            status.values.append(KeyValue(key="track restarts", value=str(track.reseeds)))
+            array.status.append(status)
+        self.diagnostics_pub.publish(array)
 
     def on_applied(self, index: int, msg) -> None:
         twist = msg.twist if isinstance(msg, TwistStamped) else msg

@@ -177,6 +177,8 @@ class SimNode(Node):
         self.last_sent_s = 0.0
         self.resend_after_s = float(p("resend_after_s", 0.25).value)
         self.sim_time = 0.0
+        self.streamed_s = -math.inf
+        """Newest stamp published on the pose streams and /clock: both stay in stamp order."""
         self.stamp_offset_s = 0.0
         if self.mode == "lockstep":
             self.create_timer(0.05, self.watchdog, clock=self.steady)
@@ -217,8 +219,22 @@ class SimNode(Node):
 
     def publish_time(self, stamp: float) -> None:
         self.sim_time = stamp
-        if self.publish_clock:
+        if self.publish_clock and stamp >= self.streamed_s:
             self.clock_pub.publish(ClockMsg(clock=self.stamp(stamp)))
+
+    def stream_until(self, stamp: float) -> None:
+        """Real time: publish every team's poses at the mocap-grid samples after the newest
+        one streamed, up to ``stamp``, and at ``stamp`` itself, never going back in time (the
+        server rejects an older sample)."""
+        if stamp <= self.streamed_s:
+            return
+        sim = self.sim
+        since = max(self.streamed_s, stamp - sim.period)
+        grid = mocap_stamps(since, stamp, self.mocap_rate_hz, sim.start_s)
+        for t in [*(g for g in grid if g < stamp - 1e-9), stamp]:
+            for team in self.teams:
+                self.publish_poses(t, team.sim.poses_at(t), team)
+        self.streamed_s = stamp
 
     def publish_step(self, resend: bool = False) -> None:
         """After control step k's poses: applied inputs, tick (or the episode result)."""
@@ -290,6 +306,7 @@ class SimNode(Node):
         self.publish_time(start)
         for team in self.teams:
             self.publish_poses(start, team.sim.world.poses(), team)
+        self.streamed_s = start
         self.publish_step()
         response.success = True
         response.message = (
@@ -401,13 +418,14 @@ class SimNode(Node):
             for team, u in zip(self.teams, commands):
                 completed = team.sim.advance_substep(u)
             if completed:
-                for team in self.teams:
-                    self.publish_poses(sim.now_s, team.sim.poses_at(sim.now_s), team)
+                # A control step ends at B = now >= target: the server freezes step k once it
+                # has poses stamped B, so they go out now (with the grid samples before B, a
+                # few ms early), and the samples up to B are not sent again afterwards.
+                self.stream_until(sim.now_s)
                 self.publish_time(sim.now_s)
                 if sim.step <= sim.steps_per_episode:
                     self.publish_step()
-        for team in self.teams:
-            self.publish_poses(target, team.sim.poses_at(target), team)
+        self.stream_until(target)
         self.publish_time(target)
 
 
