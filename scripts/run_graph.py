@@ -176,6 +176,9 @@ class Graph:
                     *team_args,
                     "-p",
                     f"pose_reliability:={o.pose_reliability}",
+                    # The simulator's /clock is the poses' time base (the future-stamp check).
+                    "-p",
+                    "use_sim_time:=true",
                 ],
             )
         if o.record:

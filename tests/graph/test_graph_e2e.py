@@ -334,3 +334,66 @@ def test_a_re_sent_tick_brings_the_step_and_its_decisions_back(graph):
         recorded.setdefault((m.episode, m.step, m.agent), list(m.control))
     for m in decisions:  # the same decision, not a new one
         assert list(m.control) == recorded[(0, 149, m.agent)]
+
+
+@pytest.mark.parametrize("graph", ["reliable_poses"], indirect=True)
+def test_hostile_poses_are_rejected_counted_and_change_nothing(graph, tiny_pushing_policy):
+    """A rogue publisher injects implausible payload poses mid-episode over DDS (non-finite,
+    negative stamp, zero quaternion, stamped far ahead of the simulator's clock, 1e12 m away,
+    out of order): the server rejects every one, counts it by reason on /diagnostics, and the
+    episode is still the offline one exactly (no track frozen, no snapshot changed)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from et_core.mocap import REJECTION_REASONS
+    from geometry_msgs.msg import PoseStamped
+
+    graph.wait_ready()
+    rogue = graph.node.create_publisher(PoseStamped, "/vrpn_mocap/payload/pose", 10)
+    diagnostics: list[DiagnosticArray] = []
+    graph.node.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
+    from rosgraph_msgs.msg import Clock
+
+    clock = []
+    graph.node.create_subscription(Clock, "/clock", lambda m: clock.append(m.clock), 10)
+
+    def pose(stamp_s: float, x: float = 0.0, quaternion_w: float = 1.0) -> PoseStamped:
+        msg = PoseStamped()
+        msg.header.frame_id = "world"
+        msg.header.stamp.sec = int(stamp_s)
+        msg.header.stamp.nanosec = round((stamp_s - int(stamp_s)) * 1e9)
+        msg.pose.position.x = x
+        msg.pose.orientation.w = quaternion_w
+        return msg
+
+    negative = pose(0.0)
+    negative.header.stamp.sec = -5
+
+    def inject(step: int) -> None:
+        if step != 40:
+            return
+        now = clock[-1].sec + clock[-1].nanosec * 1e-9  # the simulator's time
+        for msg in (
+            pose(now, x=float("nan")),
+            negative,
+            pose(now, quaternion_w=0.0),
+            pose(now + 1e6),  # far ahead of the simulator's clock
+            pose(now + 0.4, x=1e12),  # newer than the last pose, within the clock check: a jump
+            pose(0.0),  # older than the payload's last pose
+        ):
+            rogue.publish(msg)
+        graph.spin_for(0.3)
+
+    report = graph.run_episode(0, SEED, on_step=inject)
+    graph.spin_for(1.5)  # the next /diagnostics
+    offline = _offline(tiny_pushing_policy, SEED)
+    assert report.performance == pytest.approx(offline.performance.item(), abs=1e-3)
+    assert report.comm_cost == int(offline.comm_cost.item())
+    statuses = [s for array in diagnostics for s in array.status if s.hardware_id == "payload"]
+    assert statuses, "no /diagnostics from the server"
+    counts = {kv.key: int(kv.value) for kv in statuses[-1].values}
+    assert all(counts[reason] >= 1 for reason in REJECTION_REASONS), counts
+    assert counts["track restarts"] == 0
+    codes = graph.stop()
+    assert all(code == 0 for code in codes.values()), codes
+    server_log = graph.logs["server"].read_text()
+    for reason in REJECTION_REASONS:
+        assert f"rejected ({reason}, 1 so far)" in server_log, reason

@@ -177,7 +177,9 @@ class ServerNode(Node):
 
     def on_pose(self, body: str, msg: PoseStamped) -> None:
         q = msg.pose.orientation
-        now_s = self.get_clock().now().nanoseconds * 1e-9
+        # The node clock is the stamps' time base: wall time for a mocap driver, /clock with
+        # use_sim_time in a simulated graph (zero until the first /clock: not checked then).
+        now_s = self.get_clock().now().nanoseconds * 1e-9 or None
         error = self.logic.on_pose(
             body,
             stamp_seconds(msg.header.stamp),
