@@ -173,7 +173,7 @@ def test_bad_input_is_rejected_and_the_graph_goes_on(graph, tiny_pushing_policy)
     from geometry_msgs.msg import PoseStamped
 
     graph.wait_ready()
-    client = graph.node.create_client(RequestFields, "/et/request_fields")
+    client = graph.node.create_client(RequestFields, "/et/request_fields/robot_0")
     graph.run_episode(0, SEED)  # a snapshot exists from now on
     bad = [
         (
@@ -193,6 +193,12 @@ def test_bad_input_is_rejected_and_the_graph_goes_on(graph, tiny_pushing_policy)
                 requester=0, step=7, agent_mask=[True] * 3, field_mask=[True] * 6
             ),
             "request for step 7",
+        ),
+        (  # a spoof: agent 1's identity on agent 0's service
+            RequestFields.Request(
+                requester=1, step=149, agent_mask=[True] * 3, field_mask=[True] * 6
+            ),
+            "requester id 1 on agent 0's request service",
         ),
     ]
     for request, message in bad:
@@ -243,7 +249,7 @@ def test_bad_input_is_rejected_and_the_graph_goes_on(graph, tiny_pushing_policy)
         for item in read_ros2_messages(graph.options.record, topics=["/et/comm_events"])
         if not item.ros_msg.accepted
     ]
-    assert len(rejected) >= 3
+    assert len(rejected) >= 4
 
 
 @pytest.mark.parametrize(
@@ -337,13 +343,16 @@ def test_a_re_sent_tick_brings_the_step_and_its_decisions_back(graph):
 
 
 @pytest.mark.parametrize("graph", ["reliable_poses"], indirect=True)
-def test_hostile_poses_are_rejected_counted_and_change_nothing(graph, tiny_pushing_policy):
-    """A rogue publisher injects implausible payload poses mid-episode over DDS (non-finite,
-    negative stamp, zero quaternion, stamped far ahead of the simulator's clock, 1e12 m away,
-    out of order): the server rejects every one, counts it by reason on /diagnostics, and the
-    episode is still the offline one exactly (no track frozen, no snapshot changed)."""
+def test_hostile_poses_and_a_spoofed_request_change_nothing(graph, tiny_pushing_policy):
+    """A rogue node mid-episode over DDS: implausible payload poses (non-finite, negative
+    stamp, zero quaternion, stamped far ahead of the simulator's clock, 1e12 m away, out of
+    order), each rejected and counted by reason on /diagnostics; and a field request for the
+    running step on agent 0's service claiming to be agent 1, refused and not charged. The
+    episode is still the offline one exactly: no track frozen, no snapshot changed, agent 1
+    served as itself."""
     from diagnostic_msgs.msg import DiagnosticArray
     from et_core.mocap import REJECTION_REASONS
+    from et_interfaces.srv import RequestFields
     from geometry_msgs.msg import PoseStamped
 
     graph.wait_ready()
@@ -380,9 +389,18 @@ def test_hostile_poses_are_rejected_counted_and_change_nothing(graph, tiny_pushi
             pose(0.0),  # older than the payload's last pose
         ):
             rogue.publish(msg)
+        spoof = RequestFields.Request(
+            requester=1, step=step, agent_mask=[True] * 3, field_mask=[True] * 6
+        )
+        spoofed.append(graph.call(spoofer, spoof))
         graph.spin_for(0.3)
 
+    spoofer = graph.node.create_client(RequestFields, "/et/request_fields/robot_0")
+    spoofed = []
     report = graph.run_episode(0, SEED, on_step=inject)
+    assert len(spoofed) == 1 and not spoofed[0].accepted
+    assert "requester id 1 on agent 0's request service" in spoofed[0].error
+    assert list(spoofed[0].values) == [-1.0] * 24
     graph.spin_for(1.5)  # the next /diagnostics
     offline = _offline(tiny_pushing_policy, SEED)
     assert report.performance == pytest.approx(offline.performance.item(), abs=1e-3)
@@ -397,3 +415,5 @@ def test_hostile_poses_are_rejected_counted_and_change_nothing(graph, tiny_pushi
     server_log = graph.logs["server"].read_text()
     for reason in REJECTION_REASONS:
         assert f"rejected ({reason}, 1 so far)" in server_log, reason
+    assert "already requested" not in server_log
+    assert report.comm_cost == report.fields_returned

@@ -135,6 +135,8 @@ def test_server_rejects_bad_requests_and_poses(pushing):
     server.freeze(0, 0.0)
     answer = server.handle_request(7, 0, [True] * 3, [True] * 6)
     assert not answer.accepted and "unknown requester id 7" in answer.error
+    answer = server.handle_request(1, 0, [True] * 3, [True] * 6, endpoint=0)
+    assert not answer.accepted and "requester id 1 on agent 0's request service" in answer.error
     answer = server.handle_request(0, 0, [True] * 2, [True] * 6)
     assert not answer.accepted and "agent_mask has length 2, expected N = 3" in answer.error
     answer = server.handle_request(0, 0, [True] * 3, [True] * 5)

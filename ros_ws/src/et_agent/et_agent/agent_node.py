@@ -1,8 +1,8 @@
 """Agent node: one robot's event-triggered policy.
 
-On each ``/et/broadcast`` (step k) it asks ``/et/request_fields`` for the agents and fields its
-previous communication inputs selected (an async call; what is not answered within
-``request_budget_s`` counts as not received), builds ``O_i`` exactly as the batched simulator
+On each ``/et/broadcast`` (step k) it asks its own ``/et/request_fields/<robot>`` for the agents
+and fields its previous communication inputs selected (an async call; what is not answered
+within ``request_budget_s`` counts as not received), builds ``O_i`` exactly as the batched simulator
 does, runs its actor, publishes ``/<robot>/cmd_vel`` (``geometry_msgs/Twist``) and
 ``/et/agent_steps``, and keeps ``c_i, d_i`` for step k+1. It publishes zero when the broadcast
 goes stale and on shutdown.
@@ -19,6 +19,7 @@ import numpy as np
 import rclpy
 from et_core.config import load_task_config
 from et_core.envs import make_env
+from et_core.names import request_service
 from et_core.policy import PolicyError, load_policy
 from et_interfaces.msg import AgentStep, PayloadBroadcast
 from et_interfaces.srv import RequestFields
@@ -94,7 +95,7 @@ class AgentNode(Node):
         self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, cmd_topic, 10)
         self.safety = self._make_safety(p, policy) if bool(p("safety", False).value) else None
         self.step_pub = self.create_publisher(AgentStep, "et/agent_steps", RELIABLE)
-        self.client = self.create_client(RequestFields, "et/request_fields")
+        self.client = self.create_client(RequestFields, request_service(self.robot_name))
         self.create_subscription(PayloadBroadcast, "et/broadcast", self.on_broadcast, RELIABLE)
         self.last_broadcast_s: float | None = None
         self.last_own = -np.ones(self.num_dims)

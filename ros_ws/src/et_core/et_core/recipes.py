@@ -38,22 +38,13 @@ _PUSHING = [
     "--max-wall-s", "1800",
 ]  # fmt: skip
 
-# Pushing, fixed schedules low and none: the earlier recipe, which produced the shipped low and
-# none policies. 16 parallel episodes, one update of 1024 per parallel step (replay ratio ~64),
-# Gaussian exploration, one critic; 45 minutes of one core. The fast recipe above learned
-# neither in 38,400 episodes (best seeds 0.23 and 0.00 on evaluation, docs/experiments.md).
-_PUSHING_SLOW = [
-    "--num-envs", "16",
-    "--updates-per-step", "1",
-    "--batch-size", "1024",
-    "--episodes", "1000000",
-    "--max-wall-s", "2700",
-    "--learning-starts", "20000",
-    "--eval-every", "320",
-    "--eval-episodes", "200",
-    "--checkpoint-every", "320",
-    "--threads", "1",
-]  # fmt: skip
+# Pushing, fixed schedules low and none: the fast recipe with a quarter of the parallel episodes
+# (64), so the same four updates per step replay each transition 16 times instead of 4. With
+# no or rare communication the agents see each other only through the payload's motion, and
+# at replay ratio 4 neither mode learned in 38,400 episodes (best seeds 0.23 and 0.00); at 16
+# pushing-none reached validation success 1.0 after 9,000 episodes (docs/experiments.md).
+# 19,200 episodes, at most 30 minutes of one core.
+_PUSHING_FIXED = [*_PUSHING, "--num-envs", "64", "--episodes", "19200"]
 
 # Transport (Table I): the recipe of the shipped transport policies (batch 256), 16 parallel
 # episodes, 2 updates per step, 10 minutes of one core.
@@ -74,7 +65,7 @@ RECIPES: dict[str, list[str]] = {
     for task, modes, flags in (
         ("transport", ("event", "high"), _TRANSPORT),
         ("pushing", ("event", "high"), _PUSHING),
-        ("pushing", ("low", "none"), _PUSHING_SLOW),
+        ("pushing", ("low", "none"), _PUSHING_FIXED),
     )
     for mode in modes
 }

@@ -201,8 +201,14 @@ class ObservationServer:
             0,
         )
 
-    def handle_request(self, requester: int, step: int, agent_mask, field_mask) -> FieldAnswer:
-        """Serve exactly the requested (agent, field) values of the current snapshot."""
+    def handle_request(
+        self, requester: int, step: int, agent_mask, field_mask, endpoint: int | None = None
+    ) -> FieldAnswer:
+        """Serve exactly the requested (agent, field) values of the current snapshot.
+
+        ``endpoint``: the agent whose own request service took the request (the identity comes
+        from the endpoint, not the message): a request claiming another ``requester`` is refused
+        and not charged."""
         n, num_fields, _d = self.num_agents, self.layout.num_fields, self.layout.num_dims
         snap = self.snapshot
         if snap is None:
@@ -210,6 +216,13 @@ class ObservationServer:
         if not 0 <= requester < n:
             return self._reject(
                 f"unknown requester id {requester} (agents are 0..{n - 1})", snap.step, snap.stamp_s
+            )
+        if endpoint is not None and requester != endpoint:
+            return self._reject(
+                f"requester id {requester} on agent {endpoint}'s request service: an agent "
+                "requests only as itself",
+                snap.step,
+                snap.stamp_s,
             )
         if len(agent_mask) != n:
             return self._reject(

@@ -3,7 +3,8 @@
 Subscribes to every body's ``PoseStamped`` (best effort, so reliable publishers match too) and
 the robots' applied inputs; on each ``/et/tick`` it waits until every body's pose for that step
 has arrived (or ``snapshot_timeout_s`` of wall time has passed), freezes the snapshot, and
-publishes ``/et/broadcast``. Service ``/et/request_fields`` returns exactly the requested
+publishes ``/et/broadcast``. Service ``/et/request_fields/<robot>`` (one per agent: the
+requester is the endpoint) returns exactly the requested
 (agent, field) values of the snapshot and charges them to the episode's cost (eq. 10), which is
 published on ``/et/comm_cost``; every request is logged on ``/et/comm_events``. Implausible
 pose samples are rejected (``et_core.mocap``), counted per body and reason, logged once per
@@ -20,6 +21,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from et_core.config import load_task_config
 from et_core.geometry import goal_problem
 from et_core.mocap import POSE_RELIABILITY_CHOICES, REJECTION_REASONS, yaw_from_quaternion
+from et_core.names import request_service
 from et_interfaces.msg import CommCost, CommEvent, PayloadBroadcast, StepTick
 from et_interfaces.srv import RequestFields, ResetEpisode, SetGoal
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
@@ -121,7 +123,14 @@ class ServerNode(Node):
         self.broadcast_pub = self.create_publisher(PayloadBroadcast, "et/broadcast", RELIABLE)
         self.cost_pub = self.create_publisher(CommCost, "et/comm_cost", RELIABLE)
         self.event_pub = self.create_publisher(CommEvent, "et/comm_events", RELIABLE)
-        self.create_service(RequestFields, "et/request_fields", self.on_request)
+        # One request service per agent: the requester's identity is the endpoint it calls
+        # (which SROS2 permissions can restrict to that robot's enclave), not a message field.
+        for index, name in enumerate(self.robot_names):
+            self.create_service(
+                RequestFields,
+                request_service(name),
+                lambda request, response, i=index: self.on_request(request, response, i),
+            )
         self.create_service(ResetEpisode, "et/server/reset", self.on_reset)
         self.create_service(SetGoal, "et/server/set_goal", self.on_set_goal)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -292,12 +301,15 @@ class ServerNode(Node):
             self.broadcast_pub.publish(msg)
             self.current_sent_s = now
 
-    def on_request(self, request: RequestFields.Request, response: RequestFields.Response):
+    def on_request(
+        self, request: RequestFields.Request, response: RequestFields.Response, endpoint: int
+    ):
         answer = self.logic.handle_request(
             int(request.requester),
             int(request.step),
             list(request.agent_mask),
             list(request.field_mask),
+            endpoint=endpoint,
         )
         response.accepted, response.error, response.step = (
             answer.accepted,
