@@ -22,6 +22,7 @@ setup(
         "console_scripts": [
             "server_node = et_server.server_node:main",
             "recorder_node = et_server.recorder_node:main",
+            "recover = et_server.recover:main",
         ],
     },
 )

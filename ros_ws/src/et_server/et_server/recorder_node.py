@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 import signal
+import sys
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -24,7 +25,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from et_server.recording import McapRecorder
 
-QOS_YAML = """- history: 1
+QOS_YAML = """- history: {history}
   depth: {depth}
   reliability: {reliability}
   durability: {durability}
@@ -56,10 +57,16 @@ class RecorderNode(Node):
         self.prefixes = list(
             p("topic_prefixes", ["/vrpn_mocap/", "/et/", "/clock", "/robot_", "/team_"]).value
         )
+        # Close a chunk this often: a SIGKILL loses at most this much (et_server recover).
+        flush_period_s = float(p("flush_period_s", 0.5).value)
+        if not flush_period_s > 0:
+            raise ValueError(f"flush_period_s must be > 0 s, got {flush_period_s}")
         self.recorder = McapRecorder(self.output)
         self.wall = Clock(clock_type=ClockType.SYSTEM_TIME)
         self.subscriptions_by_topic = {}
-        self.create_timer(0.2, self.discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.2, self.discover, clock=steady)
+        self.create_timer(flush_period_s, self.recorder.flush, clock=steady)
         self.discover()
         self.get_logger().info(f"ready: recording {self.prefixes} to {self.output}")
 
@@ -85,11 +92,18 @@ class RecorderNode(Node):
                 durability=DurabilityPolicy.VOLATILE,
             )
             type_name = types[0]
-            self.recorder.add_topic(
-                topic,
-                type_name,
-                QOS_YAML.format(depth=10, reliability=1 if reliable else 2, durability=2),
+            # The publishers' offered QoS, as rosbag2 records it (so a replay offers the same:
+            # a latched e-stop replays transient-local).
+            offered = "".join(
+                QOS_YAML.format(
+                    history=int(info.qos_profile.history),
+                    depth=int(info.qos_profile.depth),
+                    reliability=int(info.qos_profile.reliability),
+                    durability=int(info.qos_profile.durability),
+                )
+                for info in publishers
             )
+            self.recorder.add_topic(topic, type_name, offered)
             self.subscriptions_by_topic[topic] = self.create_subscription(
                 message_class(type_name),
                 topic,
@@ -113,11 +127,15 @@ def main(args: list[str] | None = None) -> None:
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
     node = None
+    code = 0
     try:
         node = RecorderNode()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ValueError as error:  # a bad parameter: say which, exit 2
+        print(f"et_recorder: {error}", file=sys.stderr)
+        code = 2
     except RuntimeError:
         # A message taken while a signal shuts the context down cannot be converted ("Unable
         # to convert call argument"): not an error at shutdown, a real one otherwise.
@@ -130,6 +148,7 @@ def main(args: list[str] | None = None) -> None:
             print(f"et_recorder: wrote {node.output}: {counts}", flush=True)
             node.destroy_node()
         rclpy.try_shutdown()
+    sys.exit(code)
 
 
 if __name__ == "__main__":
