@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -320,6 +321,11 @@ def main(argv: list[str] | None = None) -> int:
         )
         estop = graph.node.create_publisher(Bool, rig.estop_topic, latched)
         graph.node.create_timer(0.1, lambda: estop.publish(Bool(data=False)))
+    from rclpy.executors import ExternalShutdownException
+
+    # SIGTERM ends the run as Ctrl-C does: every node stopped, final zero commands sent.
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    interrupted = False
     try:
         launch_nodes(run)
         wait_agents(run)
@@ -328,9 +334,14 @@ def main(argv: list[str] | None = None) -> int:
         graph.call(graph.server_reset, ResetEpisode.Request(seed=0, episode=0))
         config = graph.config
         graph.spin_for(config.timing.control_period_s * (config.timing.episode_steps + 2))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        interrupted = True
     finally:
-        codes = graph.stop()
-    print(f"run_robots: done; exit codes {codes}")
+        codes = graph.stop()  # SIGINT to every node: each sends its robot a zero command
+    if interrupted:
+        print(f"run_robots: interrupted; robots stopped; exit codes {codes}")
+    else:
+        print(f"run_robots: done; exit codes {codes}")
     return 1 if any(code not in (0, None) for code in codes.values()) else 0
 
 

@@ -255,3 +255,89 @@ def test_geofence_holds_robots_outside_the_workspace(tmp_path):
         assert rig.commands_since(t) and all(u == 0.0 for u in rig.commands_since(t))
     finally:
         rig.graph.stop()
+
+
+def test_sigint_to_run_robots_stops_the_team_and_exits_0(tmp_path):
+    """Ctrl-C on the robot-mode command line: zero commands, every node down, rc 0, and no
+    traceback anywhere (the run_robots process, the agents)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    import yaml
+    from geometry_msgs.msg import Twist
+    from run_graph import ROOT, Graph, GraphOptions
+
+    domain = random.Random().randint(100, 200)
+    rig_file = tmp_path / "rig.yaml"
+    rig_file.write_text(
+        yaml.safe_dump(
+            {
+                "task": "pushing",
+                "policy": str(SUCCESS_POLICY),
+                "payload_pose_topic": "/vrpn_mocap/payload/pose",
+                "robots": [
+                    {
+                        "name": f"robot_{i}",
+                        "pose_topic": f"/vrpn_mocap/robot_{i}/pose",
+                        "cmd_topic": f"/robot_{i}/cmd_vel",
+                    }
+                    for i in range(3)
+                ],
+                "domain_id": domain,
+                "mocap_rate_hz": 60.0,  # light on a loaded machine; pre-flight wants >= 80%
+            }
+        )
+    )
+    rig = Graph(GraphOptions(policy="", log_dir=str(tmp_path / "rig-logs"), domain_id=domain))
+    rig.start_process(
+        "rig",
+        [executable("et_sim", "sim_node"), "--ros-args", "-p", "mode:=realtime", "-p",
+         "publish_clock:=false", "-p", "failure:=disabled", "-p", "mocap_rate_hz:=60.0"],
+    )  # fmt: skip
+    out = tmp_path / "robot"
+    process = None
+    try:
+        rig.init_ros()
+        from et_interfaces.srv import ResetEpisode
+
+        client = rig.node.create_client(ResetEpisode, "/et/sim/reset")
+        deadline = time.monotonic() + 30
+        while not client.service_is_ready() and time.monotonic() < deadline:
+            rig.spin_for(0.1)
+        rig.call(client, ResetEpisode.Request(seed=EVAL_SEED_BASE, episode=0))
+        commands: list[tuple[float, float]] = []
+        rig.node.create_subscription(
+            Twist, "/robot_1/cmd_vel", lambda m: commands.append((time.monotonic(), m.linear.x)), 10
+        )
+        process = subprocess.Popen(
+            [sys.executable, str(ROOT / "scripts" / "run_robots.py"), "--rig", str(rig_file),
+             "--out", str(out), "--software-estop"],
+            env=rig.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        )  # fmt: skip
+        deadline = time.monotonic() + 90
+        while not any(abs(u) > 1e-3 for _, u in commands):
+            assert process.poll() is None, process.stdout.read()
+            assert time.monotonic() < deadline, "the robots never moved"
+            rig.spin_for(0.1)
+        process.send_signal(signal.SIGINT)
+        interrupted = time.monotonic()
+        while process.poll() is None and time.monotonic() < interrupted + 30:
+            rig.spin_for(0.1)
+        output = process.communicate(timeout=30)[0]
+        rig.spin_for(0.5)
+    finally:
+        if process is not None and process.poll() is None:
+            os.kill(process.pid, signal.SIGKILL)
+        rig.stop()
+    assert process.returncode == 0, output
+    assert "Traceback" not in output, output
+    for log in (out / "logs").glob("*.log"):
+        assert "Traceback" not in log.read_text(), log.name
+    after = [u for t, u in commands if t > interrupted]
+    assert after and after[-1] == 0.0, (
+        commands[-5:],
+        interrupted,
+    )  # the last command a robot got is zero
+    assert (out / "run.mcap").stat().st_size > 0

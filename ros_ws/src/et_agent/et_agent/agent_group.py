@@ -88,7 +88,7 @@ def main(args: list[str] | None = None) -> None:
     finally:
         for node in nodes:
             if rclpy.ok():
-                node.stop()  # zero command on exit
+                node.final_stop()  # zero command on exit, acknowledged
             node.destroy_node()
         rclpy.try_shutdown()
     sys.exit(code)

@@ -25,6 +25,7 @@ from et_interfaces.msg import AgentStep, PayloadBroadcast
 from et_interfaces.srv import RequestFields
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -295,6 +296,13 @@ class AgentNode(Node):
             self.cmd_pub.publish(Twist())
         self.stopped = True
 
+    def final_stop(self, ack_timeout_s: float = 0.5) -> None:
+        """The zero command on exit, delivered before the publisher goes: reliable readers
+        acknowledge it (a writer destroyed right after publishing can take the sample with
+        it: seen, the robots then kept their last command)."""
+        self.stop()
+        self.cmd_pub.wait_for_all_acked(Duration(seconds=ack_timeout_s))
+
 
 def _interrupt(signum, frame) -> None:
     raise KeyboardInterrupt
@@ -324,7 +332,7 @@ def main(args: list[str] | None = None) -> None:
     finally:
         if node is not None:
             if rclpy.ok():
-                node.stop()  # zero command on exit
+                node.final_stop()
             node.destroy_node()
         rclpy.try_shutdown()
     sys.exit(code)

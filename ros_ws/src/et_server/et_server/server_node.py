@@ -138,6 +138,7 @@ class ServerNode(Node):
         self.pending_since = 0.0
         self.create_timer(0.01, self.try_freeze, clock=self.steady)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.rejected_requests = [0] * n
         self.reported_rejections: dict[str, int] = {}
         self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
         # Re-send the current broadcast to agents that have not asked for this step yet: a
@@ -226,6 +227,17 @@ class ServerNode(Node):
             status.values = [KeyValue(key=r, value=str(c)) for r, c in counts.items()]
             status.values.append(KeyValue(key="track restarts", value=str(track.reseeds)))
             array.status.append(status)
+        for index, name in enumerate(self.robot_names):
+            rejected = self.rejected_requests[index]
+            array.status.append(
+                DiagnosticStatus(
+                    level=DiagnosticStatus.OK,
+                    name=f"et_server: requests {name}",
+                    message=f"{rejected} requests rejected",
+                    hardware_id=name,
+                    values=[KeyValue(key="rejected", value=str(rejected))],
+                )
+            )
         self.diagnostics_pub.publish(array)
 
     def on_applied(self, index: int, msg) -> None:
@@ -322,7 +334,13 @@ class ServerNode(Node):
         response.received = answer.received.tolist()
         response.own_values = answer.own_values.tolist()
         if not answer.accepted:
-            self.get_logger().warning(f"request rejected: {answer.error}")
+            # Counted always, logged once a second per endpoint (a flood cannot flood the log).
+            self.rejected_requests[endpoint] += 1
+            if self.logic.log_due((f"agent {endpoint}", "request"), self.steady_s()):
+                self.get_logger().warning(
+                    f"request on agent {endpoint}'s service rejected "
+                    f"({self.rejected_requests[endpoint]} so far): {answer.error}"
+                )
         event = CommEvent(
             episode=self.logic.episode,
             step=answer.step,
