@@ -22,6 +22,7 @@ from pathlib import Path
 
 import torch
 from et_core.config import config_from_dict
+from et_core.runtime import export_runtime
 from et_core.envs import make_env
 from et_core.evaluate import evaluate
 from et_core.policy import layout_metadata, load_policy
@@ -94,6 +95,7 @@ def main() -> int:
     if shipped_from is not None:
         metadata["shipped_from"] = shipped_from
     (target / "policy.json").write_text(json.dumps(metadata, indent=2) + "\n")
+    export_runtime(target)  # the torch-free runtime a robot loads, from the shipped weights
     seeds = []
     for seed_run in [run, *map(Path, args.seed_runs)]:
         chosen = policy_source(seed_run, args.final)

@@ -141,7 +141,9 @@ def test_policy_for_the_wrong_task_is_refused(tiny_transport_policy, tmp_path):
         check=False,
     )
     assert result.returncode == 2
-    assert "task is 'transport' but the task 'pushing'" in result.stderr
+    assert (
+        "the policy is for task 'transport'" in result.stderr and "not 'pushing'" in result.stderr
+    )
 
 
 @pytest.mark.parametrize("graph", ["reliable_poses"], indirect=True)

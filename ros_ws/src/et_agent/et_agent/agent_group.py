@@ -14,7 +14,7 @@ import signal
 import sys
 
 import rclpy
-from et_core.policy import PolicyError
+from et_core.layout import PolicyError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions

@@ -11,10 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from et_core.comm import FieldLayout
 from et_core.config import TaskConfig
-from et_core.observation import assemble_observation
-from et_core.policy import LoadedPolicy
+from et_core.layout import FieldLayout, assemble_observation
 
 
 @dataclass
@@ -34,9 +32,9 @@ class Decision:
 class AgentLogic:
     """Agent ``index`` of a team, acting with a loaded policy."""
 
-    def __init__(
-        self, index: int, config: TaskConfig, policy: LoadedPolicy, layout: FieldLayout
-    ) -> None:
+    def __init__(self, index: int, config: TaskConfig, policy, layout: FieldLayout) -> None:
+        """``policy``: anything with ``comm_mode``, ``metadata`` and ``act_agent`` (the numpy
+        ``et_core.runtime.RuntimePolicy`` on a robot, ``et_core.policy.LoadedPolicy`` offline)."""
         n = config.num_agents
         if not 0 <= index < n:
             raise ValueError(f"agent index {index} outside 0..{n - 1}")

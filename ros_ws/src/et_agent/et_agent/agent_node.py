@@ -18,9 +18,9 @@ from typing import Any
 import numpy as np
 import rclpy
 from et_core.config import load_task_config
-from et_core.envs import make_env
 from et_core.names import request_service
-from et_core.policy import PolicyError, load_policy
+from et_core.layout import PolicyError
+from et_core.runtime import load_runtime
 from et_interfaces.msg import AgentStep, PayloadBroadcast
 from et_interfaces.srv import RequestFields
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
@@ -77,8 +77,10 @@ class AgentNode(Node):
         policy_dir = p("policy", "").value
         if not policy_dir:
             raise PolicyError("parameter 'policy' (a policy directory) is required")
-        policy = load_policy(policy_dir, self.config)  # refuses another task, N or layout
-        layout = make_env(self.config, 1).field_layout
+        # The torch-free runtime (et_core.runtime): a robot needs neither torch nor a simulator.
+        policy = load_runtime(policy_dir)
+        policy.check_task(self.config.task, self.config.num_agents)
+        layout = policy.layout
         self.logic = AgentLogic(self.index, self.config, policy, layout)
         n = self.config.num_agents
         self.robot_name = p("robot_name", f"robot_{self.index}").value

@@ -15,37 +15,14 @@ running over all agents, ``i`` included.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import torch
 
-MASKED_VALUE = -1.0
-"""Value of every dimension of a field that was not received (eq. 4)."""
+from et_core.layout import MASKED_VALUE, FieldLayout
 
 
-@dataclass(frozen=True)
-class FieldLayout:
-    """Names and sizes of the L communicated fields of one agent."""
-
-    names: tuple[str, ...]
-    """Field names, e.g. ``("position", "velocity", "force")``."""
-    sizes: tuple[int, ...]
-    """Scalar dimensions of each field, e.g. ``(2, 2, 2)``."""
-
-    @property
-    def num_fields(self) -> int:
-        """L."""
-        return len(self.names)
-
-    @property
-    def num_dims(self) -> int:
-        """D, the sum of the field sizes."""
-        return sum(self.sizes)
-
-    def dim_to_field(self, device: torch.device | str = "cpu") -> torch.Tensor:
-        """``(D,)`` index of the field each scalar dimension belongs to."""
-        index = [f for f, size in enumerate(self.sizes) for _ in range(size)]
-        return torch.tensor(index, dtype=torch.long, device=device)
+def dim_to_field(layout: FieldLayout, device: torch.device | str = "cpu") -> torch.Tensor:
+    """``(D,)`` index of the field each scalar dimension belongs to."""
+    return torch.tensor(layout.dim_index(), dtype=torch.long, device=device)
 
 
 def receive_mask(c: torch.Tensor, d: torch.Tensor) -> torch.Tensor:

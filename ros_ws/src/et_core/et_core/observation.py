@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from et_core.comm import MASKED_VALUE, FieldLayout
 from et_core.config import PushingConfig
 from et_core.envs.pushing import PushingEnv, PushingState
+from et_core.layout import FieldLayout, assemble_observation  # noqa: F401 - re-exported
 
 
 @dataclass
@@ -75,22 +75,3 @@ class SnapshotBuilder:
         )
         self._env.last_input = t(world.applied_input)
         return self._env.broadcast()[0].numpy(), self._env.agent_fields()[0].numpy()
-
-
-def assemble_observation(
-    broadcast: np.ndarray,
-    own_fields: np.ndarray,
-    others: np.ndarray,
-    received: np.ndarray,
-    layout: FieldLayout,
-) -> np.ndarray:
-    """``O_i`` as ``TaskEnv.observe`` lays it out: ``[b, own fields, held (N x D)]``.
-
-    Args:
-        broadcast: ``(len(b),)``; own_fields: ``(D,)``; others: ``(N, D)`` values as served
-            (anything where not received); received: ``(N, L)`` bool.
-    """
-    dim_to_field = np.asarray(layout.dim_to_field().tolist())
-    dim_mask = np.asarray(received, dtype=bool)[:, dim_to_field]
-    held = np.where(dim_mask, others, MASKED_VALUE)
-    return np.concatenate([broadcast, own_fields, held.reshape(-1)]).astype(np.float64)

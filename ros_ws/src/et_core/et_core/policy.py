@@ -21,15 +21,13 @@ import torch
 from et_core.config import TaskConfig
 from et_core.envs import make_env
 from et_core.envs.base import TaskEnv
+from et_core.layout import PolicyError
 from et_core.networks import Actor, scale_control
+from et_core.runtime import write_runtime
 
 POLICY_FORMAT_VERSION = 1
 ACTOR_FILE = "actor.pt"
 METADATA_FILE = "policy.json"
-
-
-class PolicyError(ValueError):
-    """A policy file is missing, corrupted, or does not fit the task it is used for."""
 
 
 def policy_action_dim(env: TaskEnv, comm_mode: str) -> int:
@@ -109,6 +107,14 @@ def save_policy(
         **extra,
     }
     (directory / METADATA_FILE).write_text(json.dumps(metadata, indent=2, sort_keys=False) + "\n")
+    # The torch-free runtime a robot loads (et_core.runtime), from the same weights.
+    body = actor.body
+    write_runtime(
+        directory,
+        [w.detach().double().cpu().numpy() for w in body.weights],
+        [b.detach().double().cpu().numpy() for b in body.biases],
+        metadata,
+    )
     return directory
 
 

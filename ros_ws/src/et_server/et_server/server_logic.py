@@ -255,7 +255,7 @@ class ObservationServer:
         for agent in stale_agents:
             w[agent] = False  # a stale robot's data is not delivered (and not charged)
         received = w[:, None] & z[None, :]
-        dim_mask = received[:, np.asarray(self.layout.dim_to_field().tolist())]
+        dim_mask = received[:, list(self.layout.dim_index())]
         values = np.where(dim_mask, snap.fields, -1.0).reshape(-1)
         fields_returned = int(received.sum())
         self.ledger.add(step, fields_returned)

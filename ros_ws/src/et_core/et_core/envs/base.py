@@ -19,6 +19,7 @@ import torch
 from et_core.comm import (
     FieldLayout,
     comm_penalty,
+    dim_to_field,
     masked_fields,
     receive_mask,
     schedule_mask,
@@ -74,7 +75,7 @@ class TaskEnv:
         self.num_agents = config.num_agents
         self.num_fields = self.field_layout.num_fields
         self.field_dims = self.field_layout.num_dims
-        self._dim_to_field = self.field_layout.dim_to_field(self.device)
+        self._dim_to_field = dim_to_field(self.field_layout, self.device)
         self.low_period_steps = max(
             1, round(config.comm.low_rate_period_s / config.timing.control_period_s)
         )
