@@ -22,10 +22,10 @@ from pathlib import Path
 
 import torch
 from et_core.config import config_from_dict
-from et_core.runtime import export_runtime
 from et_core.envs import make_env
 from et_core.evaluate import evaluate
 from et_core.policy import layout_metadata, load_policy
+from et_core.runtime import export_runtime
 
 REGRESSION_EPISODES = 200
 ROOT = Path(__file__).resolve().parent.parent
