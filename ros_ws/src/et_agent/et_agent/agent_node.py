@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 import rclpy
 from et_core.config import load_task_config
-from et_core.names import request_service
 from et_core.layout import PolicyError
+from et_core.names import request_service
 from et_core.runtime import load_runtime
 from et_interfaces.msg import AgentStep, PayloadBroadcast
 from et_interfaces.srv import RequestFields

@@ -70,7 +70,10 @@ class ObservationServer:
         body_names: list[str],
         velocity_window: int = 2,
         stale_after_s: float = 0.5,
+        requests_per_step: int = 4,
     ) -> None:
+        """``requests_per_step``: rejected requests per agent service and control step that are
+        still published as events (an agent sends one request a step); the rest are counted."""
         self.config = config
         self.num_agents = config.num_agents
         if len(body_names) != self.num_agents + 1:
@@ -94,6 +97,11 @@ class ObservationServer:
         self.last_rejection: tuple[str, str] | None = None
         """``(body, reason)`` of the latest rejected pose."""
         self.answered: set[tuple[int, int]] = set()
+        self.requests_per_step = requests_per_step
+        self._step_requests: dict[int, int] = {}
+        self._budget_step: int | None = None
+        self.rate_limited = [0] * self.num_agents
+        """Per endpoint: rejected requests beyond the per-step budget (answered, not published)."""
 
     # ---- inputs ---------------------------------------------------------------------------
     def reset(self, episode: int) -> None:
@@ -200,6 +208,21 @@ class ObservationServer:
             -np.ones(d),
             0,
         )
+
+    def admit_rejection(self, endpoint: int) -> bool:
+        """A request on ``endpoint``'s service was rejected: True while the endpoint has had at
+        most ``requests_per_step`` rejections this snapshot step (log it as an event), False
+        beyond (counted only). Valid requests are always served, so a flood of bad requests on
+        one service neither starves its agent nor floods the events, the log or the recording."""
+        step = None if self.snapshot is None else self.snapshot.step
+        if step != self._budget_step:
+            self._budget_step, self._step_requests = step, {}
+        used = self._step_requests.get(endpoint, 0) + 1
+        self._step_requests[endpoint] = used
+        if used > self.requests_per_step:
+            self.rate_limited[endpoint] += 1
+            return False
+        return True
 
     def handle_request(
         self, requester: int, step: int, agent_mask, field_mask, endpoint: int | None = None

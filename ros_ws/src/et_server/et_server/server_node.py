@@ -34,6 +34,9 @@ from et_server.server_logic import ObservationServer
 
 # Deep history: reliable KEEP_LAST drops what a slow reader (the recorder) has not acked.
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+# A deep request queue: a burst on one agent's service is answered (or refused) rather than
+# dropped by DDS before the server sees it.
+REQUEST_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 POSE_RELIABILITY = dict(
     zip(POSE_RELIABILITY_CHOICES, (ReliabilityPolicy.BEST_EFFORT, ReliabilityPolicy.RELIABLE))
 )
@@ -65,6 +68,7 @@ class ServerNode(Node):
             [payload, *self.robot_names],
             velocity_window=int(p("velocity_window", 2).value),
             stale_after_s=float(p("stale_after_s", 0.5).value),
+            requests_per_step=int(p("requests_per_step", 4).value),
         )
         self.applied_stamp = [None] * n
         bodies = [payload, *self.robot_names]
@@ -130,6 +134,7 @@ class ServerNode(Node):
                 RequestFields,
                 request_service(name),
                 lambda request, response, i=index: self.on_request(request, response, i),
+                qos_profile=REQUEST_QOS,
             )
         self.create_service(ResetEpisode, "et/server/reset", self.on_reset)
         self.create_service(SetGoal, "et/server/set_goal", self.on_set_goal)
@@ -228,14 +233,17 @@ class ServerNode(Node):
             status.values.append(KeyValue(key="track restarts", value=str(track.reseeds)))
             array.status.append(status)
         for index, name in enumerate(self.robot_names):
-            rejected = self.rejected_requests[index]
+            rejected, limited = self.rejected_requests[index], self.logic.rate_limited[index]
             array.status.append(
                 DiagnosticStatus(
                     level=DiagnosticStatus.OK,
                     name=f"et_server: requests {name}",
-                    message=f"{rejected} requests rejected",
+                    message=f"{rejected} requests rejected, {limited} rate limited",
                     hardware_id=name,
-                    values=[KeyValue(key="rejected", value=str(rejected))],
+                    values=[
+                        KeyValue(key="rejected", value=str(rejected)),
+                        KeyValue(key="rate limited", value=str(limited)),
+                    ],
                 )
             )
         self.diagnostics_pub.publish(array)
@@ -334,13 +342,16 @@ class ServerNode(Node):
         response.received = answer.received.tolist()
         response.own_values = answer.own_values.tolist()
         if not answer.accepted:
-            # Counted always, logged once a second per endpoint (a flood cannot flood the log).
+            # Counted always, logged once a second per endpoint (a flood cannot flood the log),
+            # published as an event only within the endpoint's per-step budget.
             self.rejected_requests[endpoint] += 1
             if self.logic.log_due((f"agent {endpoint}", "request"), self.steady_s()):
                 self.get_logger().warning(
                     f"request on agent {endpoint}'s service rejected "
                     f"({self.rejected_requests[endpoint]} so far): {answer.error}"
                 )
+            if not self.logic.admit_rejection(endpoint):
+                return response
         event = CommEvent(
             episode=self.logic.episode,
             step=answer.step,
