@@ -63,6 +63,7 @@ def test_sigkilled_recording_loses_under_a_second_and_is_recovered(tmp_path):
     ]
     assert values == list(range(values[0], values[-1] + 1)), "a gap in the recovered messages"
     lost_s = killed_at - sent_at[values[-1]]
+    print(f"SIGKILL lost the last {lost_s:.2f} s ({len(sent_at) - 1 - values[-1]} messages)")
     assert lost_s <= 1.0, f"the last {lost_s:.2f} s were lost"
     rosbags = pytest.importorskip("rosbags.highlevel")
     with rosbags.AnyReader([Path(recovered)]) as reader:
