@@ -52,6 +52,8 @@ class EpisodeReport:
     fields_returned: int
     lost_agents: list[int]
     wall_s: float
+    restarts: list[str] = field(default_factory=list)
+    """Every node restarted during the episode, with its exit code and the step."""
 
 
 @dataclass
@@ -65,6 +67,9 @@ class GraphOptions:
     record: str | None = None
     log_dir: str = str(ROOT / "runs" / "graph" / "logs")
     lockstep_timeout_s: float = 5.0
+    max_restarts: int = 2
+    """A server or agent process that dies is restarted up to this many times per run; then
+    the run stops (every robot gets a zero command)."""
     """Lockstep: an agent silent this long (wall) is declared lost; well above the 1 s answer
     budget, so that only a dead agent, not a loaded machine, loses its robot."""
     failure: str = "config"
@@ -99,6 +104,8 @@ class Graph:
             ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(self.domain_id)
         )
         self.processes: dict[str, subprocess.Popen] = {}
+        self.commands: dict[str, list[str]] = {}
+        self.restart_counts: dict[str, int] = {}
         self.logs: dict[str, Path] = {}
         self.expected_exit: set[str] = set()
         self.num_agents = 0
@@ -113,6 +120,7 @@ class Graph:
         log_dir.mkdir(parents=True, exist_ok=True)
         log = log_dir / f"{name}.log"
         self.logs[name] = log
+        self.commands[name] = command
         self.processes[name] = subprocess.Popen(
             command,
             env=self.env,
@@ -168,6 +176,8 @@ class Graph:
                     f"origin_y_m:={team * o.team_spacing_m}",
                 ]
             )
+            state_file = Path(o.log_dir).resolve() / f"server{ns.replace('/', '_')}.state.json"
+            state_file.unlink(missing_ok=True)  # a previous run's episode is not ours
             self.start_process(
                 f"server{ns.replace('/', '_')}",
                 [
@@ -179,6 +189,9 @@ class Graph:
                     # The simulator's /clock is the poses' time base (the future-stamp check).
                     "-p",
                     "use_sim_time:=true",
+                    # The episode's ledger survives a restart of this server.
+                    "-p",
+                    f"state_file:={state_file}",
                 ],
             )
         if o.record:
@@ -411,12 +424,11 @@ class Graph:
         self.call(self.sim_reset, ResetEpisode.Request(seed=seed, episode=episode))
         teams = range(self.options.teams)
         seen_step = -1
+        restarts: list[str] = []
         while not all((t, episode) in self.results for t in teams):
             if time.monotonic() - start > timeout_s:
                 raise TimeoutError(f"episode {episode} did not finish within {timeout_s} s")
-            core = [name for name in self.failed_processes() if name.startswith(("sim", "server"))]
-            if core:
-                raise RuntimeError(f"a core node died: {self.failed_processes()}")
+            self._restart_dead(restarts, f"step {self.last_tick[1]}")
             if on_step and self.last_tick[0] == episode and self.last_tick[1] > seen_step:
                 seen_step = self.last_tick[1]
                 on_step(seen_step)
@@ -441,10 +453,36 @@ class Graph:
                     fields_returned=self.fields.get((t, episode), 0),
                     lost_agents=list(result.lost_agents),
                     wall_s=wall,
+                    restarts=list(restarts),
                 )
             )
         self.team_reports[episode] = reports
         return reports[0]
+
+    def _restart_dead(self, restarts: list[str], when: str) -> None:
+        """Restart every server or agent process that died (up to ``max_restarts`` each),
+        noting it in ``restarts``; a dead simulator, or one restart too many, ends the run."""
+        for name, code in self.failed_processes().items():
+            count = self.restart_counts.get(name, 0)
+            if name.startswith("sim") or count >= self.options.max_restarts:
+                raise RuntimeError(
+                    f"{name} died (exit code {code}) at {when}"
+                    + ("" if name.startswith("sim") else f" after {count} restarts")
+                    + f"; see {self.logs[name]}"
+                )
+            self.restart_counts[name] = count + 1
+            note = f"{name} died (exit code {code}) at {when}: restarted ({count + 1})"
+            print(f"run_graph: {note}", file=sys.stderr)
+            restarts.append(note)
+            log = self.logs[name]
+            self.processes[name] = subprocess.Popen(
+                self.commands[name],
+                env=self.env,
+                stdout=log.open("a"),
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                start_new_session=True,
+            )
 
     def set_goal(self, x_m: float, y_m: float) -> None:
         """Move the goal for the following episodes (simulator and every team's server)."""
@@ -459,9 +497,11 @@ class Graph:
             if not answer.success:
                 raise RuntimeError(f"{client.srv_name}: {answer.message}")
 
-    def kill(self, name: str, sig: int = signal.SIGKILL) -> None:
-        """Kill one node (for failure tests); it is then not counted as a failure."""
-        self.expected_exit.add(name)
+    def kill(self, name: str, sig: int = signal.SIGKILL, expected: bool = True) -> None:
+        """Kill one node (for failure tests); it is then not counted as a failure, unless
+        ``expected`` is False (a crash: the run restarts it)."""
+        if expected:
+            self.expected_exit.add(name)
         os.killpg(self.processes[name].pid, sig)
 
     def stop(self, grace_s: float = 10.0) -> dict[str, int]:

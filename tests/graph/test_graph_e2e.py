@@ -484,3 +484,33 @@ def test_a_request_flood_on_one_service_spares_the_other_agents(graph, tiny_push
     statuses = [s for array in diagnostics for s in array.status if "requests robot_0" in s.name]
     counts = {kv.key: int(kv.value) for kv in statuses[-1].values}
     assert counts["rejected"] == 2000 and counts["rate limited"] > 0
+
+
+def test_a_crashed_server_is_restarted_and_resumes_with_its_ledger(graph):
+    """SIGKILL of the server mid-episode (a crash, not a deliberate stop): the orchestrator
+    restarts it, it resumes the running episode from the simulator's tick with its cost ledger
+    from the state file, no robot is declared lost, and the report names the restart."""
+    graph.wait_ready()
+    killed = []
+
+    def crash(step: int) -> None:
+        if step >= 60 and not killed:
+            killed.append(time.time())  # wall clock, as the node logs stamp their lines
+            graph.kill("server", expected=False)
+
+    report = graph.run_episode(0, SEED, on_step=crash)
+    assert len(report.restarts) == 1 and report.restarts[0].startswith("server died"), report
+    assert report.lost_agents == []
+    # The ledger survived: C counts every field returned, before and after the crash.
+    assert report.comm_cost == report.fields_returned > 0
+    log = graph.logs["server"].read_text()
+    assert "resumed episode 0 at step" in log
+    resumed_at = next(
+        float(line.split("[")[2].split("]")[0]) for line in log.splitlines() if "resumed" in line
+    )
+    print(f"server killed -> episode resumed in {resumed_at - killed[0]:.2f} s")
+    assert resumed_at - killed[0] <= 10.0  # target 5 s; loaded CI machines are slower
+    codes = graph.stop()
+    assert all(code == 0 for code in codes.values()), codes
+    recording = read_recording(graph.options.record)
+    assert recording["tick_steps"][-1] == (0, 150)

@@ -51,9 +51,13 @@ class SnapshotBuilder:
         self.layout: FieldLayout = self._env.field_layout
         self.broadcast_labels = self._env.broadcast_labels
 
+    goal_m: tuple[float, float] | None = None
+    """The goal set with :meth:`set_goal` (None: the task's)."""
+
     def set_goal(self, x_m: float, y_m: float) -> None:
         """Use goal (x, y) [m] instead of the task's in the broadcast's x*^B."""
         self._env._goal_world = torch.tensor([x_m, y_m], dtype=torch.float64)
+        self.goal_m = (float(x_m), float(y_m))
 
     def build(self, world: WorldEstimate) -> tuple[np.ndarray, np.ndarray]:
         """Returns ``b (len(broadcast_labels),)`` and ``fields (N, D)``."""

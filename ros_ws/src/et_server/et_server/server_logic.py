@@ -60,6 +60,14 @@ class CostLedger:
         self.episode_cost += fields
         self.step_costs[step] = self.step_costs.get(step, 0) + fields
 
+    def to_dict(self) -> dict:
+        return {"episode_cost": self.episode_cost, "step_costs": self.step_costs}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> CostLedger:
+        steps = {int(k): int(v) for k, v in data["step_costs"].items()}
+        return cls(int(data["episode_cost"]), steps)
+
 
 class ObservationServer:
     """Aggregates mocap poses and serves event-triggered field requests."""

@@ -13,7 +13,9 @@ second per body and reason, and published on ``/diagnostics`` (1 Hz).
 
 from __future__ import annotations
 
+import json
 import math
+import os
 import sys
 
 import rclpy
@@ -30,7 +32,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
-from et_server.server_logic import ObservationServer
+from et_server.server_logic import CostLedger, ObservationServer
 
 # Deep history: reliable KEEP_LAST drops what a slow reader (the recorder) has not acked.
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -71,6 +73,10 @@ class ServerNode(Node):
             requests_per_step=int(p("requests_per_step", 4).value),
         )
         self.applied_stamp = [None] * n
+        # Where the running episode's cost ledger is kept (written at every charge), so that a
+        # server restarted mid-episode resumes it instead of starting C from zero ("": off).
+        self.state_file = p("state_file", "").value
+        self.was_reset = False
         bodies = [payload, *self.robot_names]
         pose_topics = list(p("pose_topics", [""]).value)  # per body, payload first; remaps
         if pose_topics == [""]:
@@ -168,14 +174,56 @@ class ServerNode(Node):
         self.timer_step += 1
         self.try_freeze()
 
+    def save_state(self) -> None:
+        """The episode and its ledger (and goal), atomically: a crash never leaves half a file."""
+        if not self.state_file:
+            return
+        state = {
+            "episode": self.logic.episode,
+            "ledger": self.logic.ledger.to_dict(),
+            "goal_m": self.logic.builder.goal_m,
+        }
+        tmp = f"{self.state_file}.tmp"
+        with open(tmp, "w") as stream:
+            json.dump(state, stream)
+        os.replace(tmp, self.state_file)
+
+    def resume_episode(self, episode: int, step: int) -> bool:
+        """A server (re)started mid-episode: take the running episode from the simulator's
+        tick, and its ledger from the state file when it holds that episode. False if there
+        is nothing to resume (then the tick is not ours)."""
+        if self.was_reset or not self.state_file or not os.path.exists(self.state_file):
+            return False
+        try:
+            with open(self.state_file) as stream:
+                state = json.load(stream)
+            ledger = CostLedger.from_dict(state["ledger"])
+        except (OSError, ValueError, KeyError, TypeError) as error:
+            self.get_logger().error(f"cannot resume from {self.state_file}: {error}")
+            return False
+        if int(state["episode"]) != episode:
+            return False
+        self.logic.reset(episode)
+        self.logic.ledger = ledger
+        if state.get("goal_m") is not None:
+            self.logic.builder.set_goal(*state["goal_m"])
+        self.was_reset = True
+        self.get_logger().warning(
+            f"resumed episode {episode} at step {step} with its ledger (C = {ledger.episode_cost} "
+            f"so far) from {self.state_file}"
+        )
+        return True
+
     def on_reset(self, request: ResetEpisode.Request, response: ResetEpisode.Response):
         self.logic.reset(int(request.episode))
+        self.was_reset = True
         if self.trigger == "timer":
             # Keep the robots' last poses: a real mocap stream does not restart with an episode.
             self.timer_step = 0
         self.applied_stamp = [None] * self.config.num_agents
         self.pending = None
         self.current = None
+        self.save_state()
         response.success, response.message = True, f"server reset for episode {request.episode}"
         return response
 
@@ -187,6 +235,7 @@ class ServerNode(Node):
             self.get_logger().warning(f"set_goal refused: {problem}")
             return response
         self.logic.builder.set_goal(*goal)
+        self.save_state()
         response.success, response.message = True, f"goal set to {goal} m"
         return response
 
@@ -263,7 +312,11 @@ class ServerNode(Node):
     def on_tick(self, msg: StepTick) -> None:
         if self.trigger == "timer":
             return  # this server keeps its own clock; a simulator's ticks are not its steps
-        if msg.done or msg.episode != self.logic.episode:
+        if msg.done:
+            return
+        if not self.was_reset:
+            self.resume_episode(msg.episode, msg.step)  # restarted mid-episode: pick it up
+        if msg.episode != self.logic.episode:
             return
         snap = self.logic.snapshot
         if snap is not None and snap.step == msg.step:
@@ -374,6 +427,7 @@ class ServerNode(Node):
             )
             cost.header.stamp = response.stamp
             self.cost_pub.publish(cost)
+            self.save_state()
         return response
 
 

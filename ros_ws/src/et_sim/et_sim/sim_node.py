@@ -24,7 +24,7 @@ from builtin_interfaces.msg import Time
 from et_core.config import load_task_config
 from et_core.geometry import goal_problem
 from et_core.mocap import POSE_RELIABILITY_CHOICES, quaternion_from_yaw
-from et_interfaces.msg import AgentStep, EpisodeResult, StepTick
+from et_interfaces.msg import AgentStep, EpisodeResult, PayloadBroadcast, StepTick
 from et_interfaces.srv import ResetEpisode, SetGoal
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
@@ -62,6 +62,8 @@ class Team:
     commands: np.ndarray | None = None
     command_stamp: list = field(default_factory=list)
     acks: dict = field(default_factory=dict)
+    broadcast: tuple[int, int] | None = None
+    """``(episode, step)`` of the newest broadcast its server sent."""
 
     def live_agents_answered(self) -> bool:
         live = set(range(len(self.robot_names))) - self.sim.lost
@@ -165,6 +167,14 @@ class SimNode(Node):
                 AgentStep,
                 f"{team.namespace}/et/agent_steps",
                 lambda msg, tm=team: self.on_agent_step(tm, msg),
+                RELIABLE,
+            )
+            # Whether the server has broadcast the step: agents cannot be late for a step
+            # their server never sent (a restarting server must not cost the team its robots).
+            self.create_subscription(
+                PayloadBroadcast,
+                f"{team.namespace}/et/broadcast",
+                lambda msg, tm=team: setattr(tm, "broadcast", (msg.episode, msg.step)),
                 RELIABLE,
             )
             self.teams.append(team)
@@ -388,6 +398,13 @@ class SimNode(Node):
         if self.steady_s() - self.waiting_since < self.lockstep_timeout_s:
             return
         for team in self.teams:
+            if team.broadcast != (team.sim.episode, team.sim.step):
+                self.get_logger().warning(
+                    f"{team.namespace or 'team'} step {sim.step}: no broadcast from its server "
+                    f"for {self.steady_s() - self.waiting_since:.1f} s; waiting",
+                    throttle_duration_sec=5.0,
+                )
+                continue
             missing = set(range(self.config.num_agents)) - team.sim.lost - set(team.acks)
             if missing:
                 self.get_logger().error(
