@@ -13,6 +13,10 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>et_core</exec_depend>
   <exec_depend>et_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-zstandard</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -12,6 +12,11 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>et_core</exec_depend>
   <exec_depend>et_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-pymunk-pip</exec_depend>
+  <exec_depend>python3-torch</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
