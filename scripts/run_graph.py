@@ -34,11 +34,27 @@ in real time; in lockstep the simulator waits for the agents anyway."""
 INSTALL = ROOT / "ros_ws" / "install"
 
 
-def executable(package: str, name: str) -> str:
-    path = INSTALL / package / "lib" / package / name
+ROBOT_INSTALL = ROOT / "ros_ws" / "install-robot"
+"""The robot profile's workspace (Python 3.12, no torch): scripts/bootstrap_robot.sh."""
+
+
+def executable(package: str, name: str, install: Path = INSTALL) -> str:
+    path = install / package / "lib" / package / name
     if not path.exists():
-        raise FileNotFoundError(f"{path} not found: run bash scripts/bootstrap.sh first")
+        script = "bootstrap_robot.sh" if install == ROBOT_INSTALL else "bootstrap.sh"
+        raise FileNotFoundError(f"{path} not found: run bash scripts/{script} first")
     return str(path)
+
+
+def robot_profile_env() -> dict[str, str]:
+    """The environment of scripts/robot_env.sh (the Python 3.12 robot profile)."""
+    result = subprocess.run(
+        ["bash", "-c", f"source {ROOT / 'scripts' / 'robot_env.sh'} && env -0"],
+        capture_output=True,
+        check=True,
+    )
+    pairs = (item.split("=", 1) for item in result.stdout.decode().split("\0") if "=" in item)
+    return dict(pairs)
 
 
 @dataclass
@@ -67,6 +83,10 @@ class GraphOptions:
     record: str | None = None
     log_dir: str = str(ROOT / "runs" / "graph" / "logs")
     lockstep_timeout_s: float = 5.0
+    agent_profile: str = "dev"
+    """``dev``: the agents run in this venv; ``robot``: in the Python 3.12 robot profile
+    (scripts/bootstrap_robot.sh: no torch, the numpy policy runtime), the rest of the graph
+    here."""
     max_restarts: int = 2
     """A server or agent process that dies is restarted up to this many times per run; then
     the run stops (every robot gets a zero command)."""
@@ -105,6 +125,7 @@ class Graph:
         )
         self.processes: dict[str, subprocess.Popen] = {}
         self.commands: dict[str, list[str]] = {}
+        self.envs: dict[str, dict[str, str]] = {}
         self.restart_counts: dict[str, int] = {}
         self.logs: dict[str, Path] = {}
         self.expected_exit: set[str] = set()
@@ -112,7 +133,9 @@ class Graph:
         self.team_reports: dict[int, list[EpisodeReport]] = {}
 
     # ---- processes ------------------------------------------------------------------------
-    def start_process(self, name: str, command: list[str]) -> None:
+    def start_process(
+        self, name: str, command: list[str], env: dict[str, str] | None = None
+    ) -> None:
         """Start one node process ``name`` (logged to ``<log_dir>/<name>.log``, stopped by
         :meth:`stop`) with this graph's ROS environment (own domain id, loopback-only discovery
         unless robot mode widens it)."""
@@ -121,9 +144,10 @@ class Graph:
         log = log_dir / f"{name}.log"
         self.logs[name] = log
         self.commands[name] = command
+        self.envs[name] = env or self.env
         self.processes[name] = subprocess.Popen(
             command,
-            env=self.env,
+            env=self.envs[name],
             stdout=log.open("w"),
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
@@ -211,6 +235,15 @@ class Graph:
         # Lockstep: a step may take long on a loaded machine while the simulator waits; the
         # agents' stale-broadcast stop (0.5 s, for real time) would only add noise there.
         stale_s = o.lockstep_timeout_s if o.mode == "lockstep" else 0.5
+        agent_install, agent_env = INSTALL, None
+        if o.agent_profile == "robot":
+            agent_install = ROBOT_INSTALL
+            agent_env = robot_profile_env()
+            for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID", "PYTHONUNBUFFERED"):
+                agent_env[key] = self.env[key]
+            agent_env.pop("ROS_STATIC_PEERS", None)
+        elif o.agent_profile != "dev":
+            raise ValueError(f"agent_profile must be dev or robot, got {o.agent_profile!r}")
         if o.agents_per_process <= 1:
             for team, i in agents:
                 robot = self.team_robots(team)[i] if o.teams > 1 else f"robot_{i}"
@@ -219,7 +252,7 @@ class Graph:
                 self.start_process(
                     name,
                     [
-                        executable("et_agent", "agent_node"),
+                        executable("et_agent", "agent_node", agent_install),
                         *common,
                         "-p",
                         f"agent_index:={i}",
@@ -235,6 +268,7 @@ class Graph:
                         f"__node:=et_agent_{robot}",
                         *ns_args,
                     ],
+                    env=agent_env,
                 )
         else:
             for g in range(0, len(agents), o.agents_per_process):
@@ -245,7 +279,7 @@ class Graph:
                 self.start_process(
                     f"agents_{g // o.agents_per_process}",
                     [
-                        executable("et_agent", "agent_group"),
+                        executable("et_agent", "agent_group", agent_install),
                         "--task",
                         o.task,
                         "--policy",
@@ -256,6 +290,7 @@ class Graph:
                         str(stale_s),
                         *specs,
                     ],
+                    env=agent_env,
                 )
         self.init_ros()
 
@@ -477,7 +512,7 @@ class Graph:
             log = self.logs[name]
             self.processes[name] = subprocess.Popen(
                 self.commands[name],
-                env=self.env,
+                env=self.envs[name],
                 stdout=log.open("a"),
                 stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL,
@@ -560,7 +595,11 @@ def read_recording(path: str | Path) -> dict:
 
 
 def plot_run(
-    recording: dict, goal: tuple[float, float], png: str | Path, reports: list[EpisodeReport]
+    recording: dict,
+    goal: tuple[float, float],
+    png: str | Path,
+    reports: list[EpisodeReport],
+    success_radius_m: float,
 ) -> None:
     import matplotlib
 
@@ -575,7 +614,15 @@ def plot_run(
             xs, ys = zip(*path)
             ok = next((r.success for r in reports if r.episode == episode), None)
             ax.plot(xs, ys, lw=1.5, label=f"episode {episode} ({'success' if ok else 'failure'})")
-    ax.add_patch(plt.Circle(goal, 0.2, color="tab:green", alpha=0.2, label="goal (0.2 m)"))
+    ax.add_patch(
+        plt.Circle(
+            goal,
+            success_radius_m,
+            color="tab:green",
+            alpha=0.2,
+            label=f"goal ({success_radius_m} m)",
+        )
+    )
     ax.plot(*goal, "g*", ms=12)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -694,7 +741,13 @@ def main(argv: list[str] | None = None) -> int:
     if record and Path(record).exists():
         recording = read_recording(record)
         print("recorded:", ", ".join(f"{t} {c}" for t, c in sorted(recording["counts"].items())))
-        plot_run(recording, tuple(graph.config.episode.goal_m), out / "run.png", reports)
+        plot_run(
+            recording,
+            tuple(graph.config.episode.goal_m),
+            out / "run.png",
+            reports,
+            graph.config.success_radius_m,
+        )
         print(f"wrote {record} and {out / 'run.png'}")
     if bad:
         print(

@@ -9,6 +9,15 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 
 bash scripts/bootstrap.sh
+# The robot profile (Python 3.12, no torch) for tests/graph/test_robot_profile.py.
+robot_rc=0
+bash scripts/bootstrap_robot.sh || robot_rc=$?
+if ((robot_rc == 3)); then
+    echo "[test] WARNING: no Python 3.12 here: the robot-profile test is skipped" >&2
+elif ((robot_rc)); then
+    echo "[test] robot profile bootstrap failed" >&2
+    exit "$robot_rc"
+fi
 # shellcheck source=scripts/env.sh
 source scripts/env.sh
 

@@ -110,7 +110,7 @@ class AgentNode(Node):
         self.stopped = True
         self.get_logger().info(
             f"ready: agent {self.index} of {n}, robot {self.robot_name}, policy {policy_dir} "
-            f"({policy.comm_mode})"
+            f"({policy.comm_mode}, numpy runtime), Python {sys.version.split()[0]}"
         )
 
     def _make_safety(self, p, policy) -> SafetyLayer:

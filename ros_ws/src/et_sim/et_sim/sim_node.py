@@ -84,7 +84,7 @@ class SimNode(Node):
         self.mocap_rate_hz = float(p("mocap_rate_hz", 120.0).value)
         prefix = p("mocap_prefix", "/vrpn_mocap").value
         self.frame_id = p("frame_id", "world").value
-        self.lockstep_timeout_s = float(p("lockstep_timeout_s", 2.0).value)
+        self.lockstep_timeout_s = float(p("lockstep_timeout_s", 5.0).value)
         contact_model = p("contact_model", "spring").value
         # config | enabled | disabled (not on/off: YAML would read those as booleans)
         failure = p("failure", "config").value
