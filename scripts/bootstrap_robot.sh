@@ -19,7 +19,7 @@ VENV="$ROOT/.venv-robot"
 VPY="$VENV/bin/python"
 PIP_STAMP="$VENV/.et-bootstrap-pip-stamp"
 BUILD_STAMP="$ROOT/ros_ws/install-robot/.et-bootstrap-build-stamp"
-PACKAGES=(et_interfaces et_core et_agent et_server)
+PACKAGES=(et_interfaces et_core et_ros et_agent et_server)
 
 if [[ ! -x "$VPY" ]]; then
     PYTHON312="${PYTHON312:-}"

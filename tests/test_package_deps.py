@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "ros_ws" / "src"
-PYTHON_PACKAGES = ["et_core", "et_sim", "et_server", "et_agent"]
+PYTHON_PACKAGES = ["et_core", "et_ros", "et_sim", "et_server", "et_agent"]
 
 # Import name -> rosdep key. Keys follow rosdep's conventions: python3-<name> for Python
 # packages in the Ubuntu/ROS archives, python3-<name>-pip for those only on PyPI.

@@ -258,10 +258,17 @@ def test_bad_input_is_rejected_and_the_graph_goes_on(graph, tiny_pushing_policy)
 @pytest.mark.parametrize(
     ("package", "node", "parameter", "message"),
     [
-        ("et_server", "server_node", "pose_queue_depth:=0", "pose_queue_depth must be >= 1"),
+        (
+            "et_server",
+            "server_node",
+            "pose_queue_depth:=0",
+            "Parameter pose_queue_depth out of range",
+        ),
         ("et_server", "server_node", "pose_reliability:=reliabel", "pose_reliability must be"),
-        ("et_agent", "agent_node", "request_budget_s:=0.0", "request_budget_s must be > 0"),
-        ("et_sim", "sim_node", "teams:=0", "parameter teams must be >= 1"),
+        ("et_agent", "agent_node", "request_budget_s:=0.0", "Parameter request_budget_s out of"),
+        ("et_sim", "sim_node", "teams:=0", "Parameter teams out of range"),
+        ("et_sim", "sim_node", "speed:=abc", "Trying to set parameter 'speed' to 'abc'"),
+        ("et_server", "recorder_node", "flush_period_s:=0.0", "flush_period_s out of range"),
         ("et_sim", "sim_node", "pose_reliability:=besteffort", "pose_reliability must be"),
         ("et_sim", "sim_node", "task:=pushin", "unknown task 'pushin'"),
     ],
@@ -275,7 +282,46 @@ def test_a_bad_parameter_is_named_and_the_node_exits_2(package, node, parameter,
         check=False,
     )
     assert result.returncode == 2, result.stderr[-2000:]
-    assert message in result.stderr
+    assert message in result.stderr and "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1, result.stderr
+
+
+def test_every_node_parameter_is_described_and_read_only(tmp_path):
+    """A parameter that is read once at start-up says so: rclpy refuses a change at run time
+    (it used to be accepted and ignored), and `ros2 param describe` shows what it means."""
+    from rcl_interfaces.srv import DescribeParameters, ListParameters, SetParameters
+    from rclpy.parameter import Parameter
+
+    graph = Graph(GraphOptions(policy="", log_dir=str(tmp_path / "logs")))
+    graph.start_process(
+        "recorder",
+        [executable("et_server", "recorder_node"), "--ros-args", "-p",
+         f"output:={tmp_path / 'r.mcap'}"],
+    )  # fmt: skip
+    try:
+        graph.init_ros()
+        listing = graph.node.create_client(ListParameters, "/et_recorder/list_parameters")
+        deadline = time.monotonic() + 30
+        while not listing.service_is_ready() and time.monotonic() < deadline:
+            graph.spin_for(0.1)
+        names = [
+            n
+            for n in graph.call(listing, ListParameters.Request()).result.names
+            if n not in ("use_sim_time", "start_type_description_service")
+        ]
+        assert set(names) == {"output", "topic_prefixes", "flush_period_s"}, names
+        describe = graph.node.create_client(DescribeParameters, "/et_recorder/describe_parameters")
+        answer = graph.call(describe, DescribeParameters.Request(names=names))
+        for descriptor in answer.descriptors:
+            assert descriptor.description and descriptor.read_only, descriptor
+        flush = next(d for d in answer.descriptors if d.name == "flush_period_s")
+        assert flush.floating_point_range[0].from_value == pytest.approx(0.01)
+        setter = graph.node.create_client(SetParameters, "/et_recorder/set_parameters")
+        change = Parameter("flush_period_s", value=2.0).to_parameter_msg()
+        result = graph.call(setter, SetParameters.Request(parameters=[change])).results[0]
+        assert not result.successful and "read-only" in result.reason
+    finally:
+        graph.stop()
 
 
 def test_two_teams_with_agents_sharing_a_process_each_play_their_offline_episode(

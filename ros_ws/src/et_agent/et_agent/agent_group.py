@@ -10,16 +10,12 @@ with many robots this keeps the process count (and DDS discovery) modest.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 
-import rclpy
-from et_core.layout import PolicyError
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from et_ros.main import run_nodes
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 
-from et_agent.agent_node import AgentNode, _interrupt
+from et_agent.agent_node import AgentNode, stop_robot
 
 
 def parse(argv: list[str]) -> argparse.Namespace:
@@ -51,16 +47,11 @@ def main(args: list[str] | None = None) -> None:
     argv = sys.argv[1:] if args is None else args
     own = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
     options = parse(own)
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
-    executor = SingleThreadedExecutor()
-    nodes: list[AgentNode] = []
-    code = 0
-    try:
+
+    def make_nodes():
         for spec in options.agent:
             namespace, index, robot = spec.split(":")
-            node = AgentNode(
+            yield AgentNode(
                 name=f"et_agent_{robot}",
                 namespace=namespace or None,
                 overrides=[
@@ -72,26 +63,8 @@ def main(args: list[str] | None = None) -> None:
                     Parameter("stale_after_s", value=options.stale_after_s),
                 ],
             )
-            nodes.append(node)
-            executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # A message taken while a signal shuts the context down cannot be converted ("Unable
-        # to convert call argument"): not an error at shutdown, a real one otherwise.
-        if rclpy.ok():
-            raise
-    except (PolicyError, ValueError) as error:
-        print(f"agent_group: {error}", file=sys.stderr)
-        code = 2
-    finally:
-        for node in nodes:
-            if rclpy.ok():
-                node.final_stop()  # zero command on exit, acknowledged
-            node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(code)
+
+    run_nodes("agent_group", make_nodes, argv, on_exit=stop_robot)
 
 
 if __name__ == "__main__":

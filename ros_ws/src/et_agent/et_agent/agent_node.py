@@ -10,7 +10,6 @@ goes stale and on shutdown.
 
 from __future__ import annotations
 
-import signal
 import sys
 from dataclasses import dataclass
 from typing import Any
@@ -23,21 +22,19 @@ from et_core.names import request_service
 from et_core.runtime import load_runtime
 from et_interfaces.msg import AgentStep, PayloadBroadcast
 from et_interfaces.srv import RequestFields
+from et_ros.main import run_nodes
+from et_ros.params import described
+from et_ros.qos import LATCHED, RELIABLE
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from rclpy.signals import SignalHandlerOptions
+from rclpy.qos import qos_profile_sensor_data
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
 from et_agent.agent_logic import AgentLogic
 from et_agent.safety import SafetyConfig, SafetyLayer
-
-# Deep history: reliable KEEP_LAST drops what a slow reader (the recorder) has not acked.
-RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 @dataclass
@@ -61,6 +58,49 @@ class PendingStep:
         return (self.broadcast.episode, self.broadcast.step)
 
 
+# Every parameter, described (et_ros.params): read once at start-up, so all are read-only.
+PARAMETERS = {
+    "agent_index": ("index i of this agent in the team (0 .. N-1)", 0, 255),
+    "request_budget_s": (
+        "wait at most this long for the server's answer; fields not answered by then count as not received [s]",
+        1e-4,
+        60.0,
+    ),
+    "task": ("task name (pushing, transport) or task YAML path: the policy's task",),
+    "policy": ("policy directory (with policy_runtime.json/.npz); required",),
+    "robot_name": ("the robot this agent commands (default robot_<agent_index>)",),
+    "stale_after_s": ("stop the robot when no broadcast came for this long [s]", 0.01, 600.0),
+    "dry_run": ("robot mode: publish commands on <cmd_topic>_preview only",),
+    "cmd_topic": ("velocity command topic (default /<robot_name>/cmd_vel)",),
+    "cmd_type": ("twist (geometry_msgs/Twist) or twist_stamped",),
+    "safety": (
+        "robot mode: filter every command through the safety layer (clamp, watchdog, e-stop, geofence)",
+    ),
+    "workspace": ("safety: geofence [x_min, y_min, x_max, y_max] in m ([0.0]: none)",),
+    "max_speed_mps": ("safety: stricter |u_v| bound (0: the trained one) [m/s]", 0.0, 10.0),
+    "max_turn_rate_radps": (
+        "safety: stricter |u_omega| bound (0: the trained one) [rad/s]",
+        0.0,
+        20.0,
+    ),
+    "watchdog_s": (
+        "safety: zero when the mocap pose, broadcast or answers are older [s]",
+        0.01,
+        60.0,
+    ),
+    "use_estop": ("safety: require a live e-stop heartbeat to move",),
+    "estop_timeout_s": (
+        "safety: an e-stop heartbeat older than this stops the robot [s]",
+        0.01,
+        60.0,
+    ),
+    "mocap_pose_topic": (
+        "safety: this robot's mocap pose topic (default /vrpn_mocap/<robot_name>/pose)",
+    ),
+    "estop_topic": ("safety: the latched std_msgs/Bool e-stop topic (True = stop)",),
+}
+
+
 class AgentNode(Node):
     """Agent ``agent_index`` commanding robot ``robot_name``."""
 
@@ -68,7 +108,7 @@ class AgentNode(Node):
         self, name: str = "et_agent", namespace: str | None = None, overrides: list | None = None
     ) -> None:
         super().__init__(name, namespace=namespace, parameter_overrides=overrides or [])
-        p = self.declare_parameter
+        p = described(self, PARAMETERS)
         self.index = int(p("agent_index", 0).value)
         self.request_budget_s = float(p("request_budget_s", 0.05).value)
         if not self.request_budget_s > 0.0:
@@ -131,17 +171,12 @@ class AgentNode(Node):
         )
         pose_topic = p("mocap_pose_topic", f"/vrpn_mocap/{self.robot_name}/pose").value
         self.create_subscription(PoseStamped, pose_topic, self.on_pose, qos_profile_sensor_data)
-        latched = QoSProfile(
-            depth=1,
-            reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL,
-        )
         # Every e-stop publisher must be heard, whatever its QoS: the latched (transient-local,
         # reliable) subscription gets a stop published before we started, and a best-effort
         # volatile one matches every other publisher (a volatile or best-effort publisher does
         # not match the latched subscription, and its stop would be silently lost).
         estop_topic = p("estop_topic", "/et/estop").value
-        self.create_subscription(Bool, estop_topic, self.on_estop, latched)
+        self.create_subscription(Bool, estop_topic, self.on_estop, LATCHED)
         self.create_subscription(Bool, estop_topic, self.on_estop, qos_profile_sensor_data)
         # The deliberate reset of the latched e-stop (refused while a source still says stop).
         self.create_service(Trigger, "~/reset_estop", self.on_reset_estop)
@@ -306,38 +341,14 @@ class AgentNode(Node):
         self.cmd_pub.wait_for_all_acked(Duration(seconds=ack_timeout_s))
 
 
-def _interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
+def stop_robot(node: AgentNode) -> None:
+    """The final zero command, while the context can still publish it."""
+    if rclpy.ok():
+        node.final_stop()
 
 
 def main(args: list[str] | None = None) -> None:
-    # Own SIGINT/SIGTERM handling: rclpy's default handler would shut the context down before
-    # the zero command could be published.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
-    node = None
-    code = 0
-    try:
-        node = AgentNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # A message taken while a signal shuts the context down cannot be converted ("Unable
-        # to convert call argument"): not an error at shutdown, a real one otherwise.
-        if rclpy.ok():
-            raise
-    except (PolicyError, ValueError) as error:
-        print(f"et_agent: {error}", file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            if rclpy.ok():
-                node.final_stop()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(code)
+    run_nodes("et_agent", lambda: [AgentNode()], args, on_exit=stop_robot)
 
 
 if __name__ == "__main__":

@@ -8,12 +8,10 @@ publishers (best effort for sensor data, so reliable publishers match too).
 from __future__ import annotations
 
 import importlib
-import signal
-import sys
 
-import rclpy
+from et_ros.main import run_nodes
+from et_ros.params import described
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -21,7 +19,6 @@ from rclpy.qos import (
     QoSProfile,
     ReliabilityPolicy,
 )
-from rclpy.signals import SignalHandlerOptions
 
 from et_server.recording import McapRecorder
 
@@ -49,10 +46,22 @@ def message_class(type_name: str):
     return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
+# Every parameter, described (et_ros.params): read once at start-up, so all are read-only.
+PARAMETERS = {
+    "output": ("the MCAP file to write",),
+    "topic_prefixes": ("record every topic whose name starts with one of these",),
+    "flush_period_s": (
+        "close a chunk this often: a killed recorder loses at most this much [s]",
+        0.01,
+        3600.0,
+    ),
+}
+
+
 class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("et_recorder")
-        p = self.declare_parameter
+        p = described(self, PARAMETERS)
         self.output = p("output", "run.mcap").value
         self.prefixes = list(
             p("topic_prefixes", ["/vrpn_mocap/", "/et/", "/clock", "/robot_", "/team_"]).value
@@ -118,37 +127,15 @@ class RecorderNode(Node):
         self.recorder.write(topic, data, now, now)
 
 
-def _interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
+def finish_recording(node: RecorderNode) -> None:
+    """The file is complete whatever stopped us."""
+    node.recorder.finish()
+    counts = ", ".join(f"{t} {c}" for t, c in sorted(node.recorder.counts.items()))
+    print(f"et_recorder: wrote {node.output}: {counts}", flush=True)
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
-    node = None
-    code = 0
-    try:
-        node = RecorderNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as error:  # a bad parameter: say which, exit 2
-        print(f"et_recorder: {error}", file=sys.stderr)
-        code = 2
-    except RuntimeError:
-        # A message taken while a signal shuts the context down cannot be converted ("Unable
-        # to convert call argument"): not an error at shutdown, a real one otherwise.
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.recorder.finish()  # the file is complete whatever stopped us
-            counts = ", ".join(f"{t} {c}" for t, c in sorted(node.recorder.counts.items()))
-            print(f"et_recorder: wrote {node.output}: {counts}", flush=True)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(code)
+    run_nodes("et_recorder", lambda: [RecorderNode()], args, on_exit=finish_recording)
 
 
 if __name__ == "__main__":

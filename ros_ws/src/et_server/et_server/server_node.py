@@ -16,9 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from et_core.config import load_task_config
 from et_core.geometry import goal_problem
@@ -26,16 +24,16 @@ from et_core.mocap import POSE_RELIABILITY_CHOICES, REJECTION_REASONS, yaw_from_
 from et_core.names import request_service
 from et_interfaces.msg import CommCost, CommEvent, PayloadBroadcast, StepTick
 from et_interfaces.srv import RequestFields, ResetEpisode, SetGoal
+from et_ros.main import run_nodes
+from et_ros.params import described
+from et_ros.qos import RELIABLE
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 from et_server.server_logic import CostLedger, ObservationServer
 
-# Deep history: reliable KEEP_LAST drops what a slow reader (the recorder) has not acked.
-RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 # A deep request queue: a burst on one agent's service is answered (or refused) rather than
 # dropped by DDS before the server sees it.
 REQUEST_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
@@ -48,12 +46,59 @@ def stamp_seconds(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+# Every parameter, described (et_ros.params): read once at start-up, so all are read-only.
+PARAMETERS = {
+    "task": ("task name or task YAML path",),
+    "mocap_prefix": ("mocap topics are <mocap_prefix>/<body>/<pose_suffix>",),
+    "pose_suffix": ("see mocap_prefix",),
+    "robot_names": ("the robots, in agent order",),
+    "payload_name": ("the payload's mocap body name",),
+    "applied_input_topic": ("the robots' applied inputs: /<robot>/<applied_input_topic>",),
+    "snapshot_timeout_s": (
+        "freeze a step's snapshot after this long even without every pose [s]",
+        0.001,
+        60.0,
+    ),
+    "origin_y_m": (
+        "this team's origin in a shared world (its mocap y is shifted by it) [m]",
+        -1e3,
+        1e3,
+    ),
+    "velocity_window": ("mocap samples in the least-squares velocity estimate", 2, 1000),
+    "stale_after_s": ("a body's pose older than this is not delivered [s]", 0.001, 60.0),
+    "requests_per_step": (
+        "rejected requests per agent service and step still published as events",
+        0,
+        10000,
+    ),
+    "state_file": ("where the running episode's cost ledger is kept for a restart ('' = off)",),
+    "pose_topics": (
+        "per body, payload first: remapped pose topics ([''] = the mocap_prefix scheme)",
+    ),
+    "pose_queue_depth": (
+        "pose subscription depth (a lockstep step's samples arrive in one burst)",
+        1,
+        100000,
+    ),
+    "pose_reliability": ("best_effort (matches any publisher) or reliable (loses no sample)",),
+    "snapshot_trigger": (
+        "tick: freeze on the simulator's tick; timer: every control period (robot mode)",
+    ),
+    "applied_input_type": ("twist or twist_stamped",),
+    "resend_after_s": (
+        "re-send the broadcast to agents that have not asked yet after this long [s]",
+        0.001,
+        60.0,
+    ),
+}
+
+
 class ServerNode(Node):
     """Client-server scenario of the paper: the server aggregates, agents choose what to get."""
 
     def __init__(self) -> None:
         super().__init__("et_server")
-        p = self.declare_parameter
+        p = described(self, PARAMETERS)
         self.config = load_task_config(p("task", "pushing").value)
         n = self.config.num_agents
         prefix = p("mocap_prefix", "/vrpn_mocap").value
@@ -432,27 +477,7 @@ class ServerNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = ServerNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # A message taken while a signal shuts the context down cannot be converted ("Unable
-        # to convert call argument"): not an error at shutdown, a real one otherwise.
-        if rclpy.ok():
-            raise
-    except ValueError as error:  # a bad parameter or task config: say which, exit 2
-        print(f"et_server: {error}", file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(code)
+    run_nodes("et_server", lambda: [ServerNode()], args)
 
 
 if __name__ == "__main__":

@@ -15,28 +15,25 @@ step (an agent silent for ``lockstep_timeout_s`` of wall time is declared lost: 
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, field
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
 from et_core.config import load_task_config
 from et_core.geometry import goal_problem
 from et_core.mocap import POSE_RELIABILITY_CHOICES, quaternion_from_yaw
 from et_interfaces.msg import AgentStep, EpisodeResult, PayloadBroadcast, StepTick
 from et_interfaces.srv import ResetEpisode, SetGoal
+from et_ros.main import run_nodes
+from et_ros.params import described
+from et_ros.qos import RELIABLE
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from et_sim.sim_logic import PoseCorruptor, PushingSimulation, mocap_stamps
-
-# Deep history: reliable KEEP_LAST drops what a slow reader (the recorder) has not acked.
-RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def to_time(seconds: float) -> Time:
@@ -70,12 +67,47 @@ class Team:
         return live <= set(self.acks)
 
 
+# Every parameter, described (et_ros.params): read once at start-up, so all are read-only.
+PARAMETERS = {
+    "task": ("task name or task YAML path (pushing)",),
+    "mode": ("lockstep (wait for every agent each step) or realtime",),
+    "speed": ("realtime: multiple of real time", 0.01, 100.0),
+    "mocap_rate_hz": ("mocap pose rate per body [Hz]", 1.0, 10000.0),
+    "mocap_prefix": ("pose topics are <mocap_prefix>/<body>/pose",),
+    "frame_id": ("frame of the published poses",),
+    "lockstep_timeout_s": (
+        "lockstep: an agent silent this long is declared lost, its robot stops [s]",
+        0.01,
+        3600.0,
+    ),
+    "contact_model": ("spring (the paper's, as trained) or pymunk",),
+    "failure": ("config (the task's actuator failure), or disabled",),
+    "teams": ("independent teams in one world", 1, 16),
+    "team_spacing_m": ("distance between the teams' origins along y [m]", 0.0, 1e3),
+    "robot_names": ("the robots, in agent order",),
+    "payload_name": ("the payload's mocap body name",),
+    "publish_clock": (
+        "publish /clock and stamp sim time (false: wall-clock stamps, as a mocap driver)",
+    ),
+    "pose_reliability": ("best_effort (as vrpn_mocap) or reliable",),
+    "pose_noise_m": ("mocap position noise std [m]", 0.0, 10.0),
+    "pose_noise_rad": ("mocap yaw noise std [rad]", 0.0, 10.0),
+    "pose_dropout": ("probability that a pose sample is not published", 0.0, 1.0),
+    "noise_seed": ("seed of the mocap noise and dropouts", 0, 2**31 - 1),
+    "resend_after_s": (
+        "lockstep: re-send the step's poses and tick after this long [s]",
+        0.001,
+        60.0,
+    ),
+}
+
+
 class SimNode(Node):
     """Pushing world(s) + mocap-style pose publisher."""
 
     def __init__(self) -> None:
         super().__init__("et_sim")
-        p = self.declare_parameter
+        p = described(self, PARAMETERS)
         task = p("task", "pushing").value
         self.mode = p("mode", "lockstep").value
         if self.mode not in ("lockstep", "realtime"):
@@ -447,27 +479,7 @@ class SimNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = SimNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # A message taken while a signal shuts the context down cannot be converted ("Unable
-        # to convert call argument"): not an error at shutdown, a real one otherwise.
-        if rclpy.ok():
-            raise
-    except ValueError as error:  # a bad parameter or task config: say which, exit 2
-        print(f"et_sim: {error}", file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(code)
+    run_nodes("et_sim", lambda: [SimNode()], args)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>et_ros</name>
+  <version>0.1.0</version>
+  <description>What every et_transport node shares: the main() shutdown idiom, parameter declarations with descriptors, QoS profiles.</description>
+  <!-- Must be an address catkin_pkg accepts, or colcon silently drops the ament_python type. -->
+  <maintainer email="maintainers@et-transport.dev">ET Transport Maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
