@@ -22,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 from et_core.evaluate import EVAL_SEED_BASE
-from run_graph import ROOT, Graph, GraphOptions
+from et_graph.graph import Graph, GraphOptions
+from run_graph import ROOT
 
 
 def cpu_seconds(pid: int) -> float:

@@ -18,7 +18,8 @@ from et_core.envs import make_env
 from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.rollout import run_episodes
-from run_graph import ROOT, Graph, GraphOptions
+from et_graph.graph import Graph, GraphOptions
+from run_graph import ROOT
 
 
 @dataclass

@@ -20,9 +20,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from et_graph.graph import REQUEST_BUDGET_S, Graph, GraphOptions, executable
 from et_server.recorder_node import message_class
 from mcap.reader import make_reader
-from run_graph import REQUEST_BUDGET_S, ROOT, Graph, GraphOptions, executable
+from run_graph import ROOT
 
 REPLAYED = ("/vrpn_mocap/", "/et/tick")
 

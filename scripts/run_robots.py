@@ -24,7 +24,8 @@ from pathlib import Path
 
 import yaml
 from et_core.config import build_dataclass, load_task_config
-from run_graph import ROOT, Graph, GraphOptions, executable
+from et_graph.graph import Graph, GraphOptions, executable
+from run_graph import ROOT
 
 
 @dataclass(frozen=True)

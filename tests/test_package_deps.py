@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "ros_ws" / "src"
-PYTHON_PACKAGES = ["et_core", "et_ros", "et_sim", "et_server", "et_agent"]
+PYTHON_PACKAGES = ["et_core", "et_ros", "et_sim", "et_server", "et_agent", "et_graph"]
 
 # Import name -> rosdep key. Keys follow rosdep's conventions: python3-<name> for Python
 # packages in the Ubuntu/ROS archives, python3-<name>-pip for those only on PyPI.
@@ -22,6 +22,7 @@ ROSDEP_KEYS = {
     "tqdm": "python3-tqdm",
     "pymunk": "python3-pymunk-pip",
     "mcap": "python3-mcap-pip",
+    "mcap_ros2": "python3-mcap-ros2-support-pip",
     "zstandard": "python3-zstandard",
     "ray": "python3-ray-pip",
     "rosbags": "python3-rosbags-pip",

@@ -10,7 +10,7 @@ import pytest
 
 REPO_ROOT = Path(os.path.abspath(__file__)).parents[1]
 INSTALL = REPO_ROOT / "ros_ws" / "install"
-PACKAGES = ["et_core", "et_interfaces", "et_ros", "et_sim", "et_server", "et_agent"]
+PACKAGES = ["et_core", "et_interfaces", "et_ros", "et_sim", "et_server", "et_agent", "et_graph"]
 
 
 @pytest.mark.parametrize("pkg", PACKAGES)

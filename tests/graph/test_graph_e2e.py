@@ -13,8 +13,8 @@ from et_core.envs import make_env
 from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.rollout import run_episodes
+from et_graph.graph import Graph, GraphOptions, executable, read_recording
 from mcap_ros2.reader import read_ros2_messages
-from run_graph import Graph, GraphOptions, executable, read_recording
 
 SEED = EVAL_SEED_BASE + 5
 

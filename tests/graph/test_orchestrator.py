@@ -9,7 +9,8 @@ import sys
 from pathlib import Path
 
 import pytest
-from run_graph import ROOT, Graph, GraphOptions
+from et_graph.graph import Graph, GraphOptions
+from run_graph import ROOT
 
 POLICIES = ROOT / "policies"
 

@@ -9,8 +9,8 @@ import time
 from pathlib import Path
 
 import pytest
+from et_graph.graph import Graph, GraphOptions, executable
 from mcap_ros2.reader import read_ros2_messages
-from run_graph import Graph, GraphOptions, executable
 
 RATE_HZ = 50.0
 

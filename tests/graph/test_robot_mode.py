@@ -14,7 +14,7 @@ from et_core.envs import make_env
 from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.rollout import run_episodes
-from run_graph import executable
+from et_graph.graph import executable
 from run_robots import (
     RigConfig,
     RobotSpec,
@@ -266,8 +266,9 @@ def test_sigint_to_run_robots_stops_the_team_and_exits_0(tmp_path):
     import sys
 
     import yaml
+    from et_graph.graph import Graph, GraphOptions
     from geometry_msgs.msg import Twist
-    from run_graph import ROOT, Graph, GraphOptions
+    from run_graph import ROOT
 
     domain = random.Random().randint(100, 200)
     rig_file = tmp_path / "rig.yaml"

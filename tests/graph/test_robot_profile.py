@@ -10,7 +10,11 @@ from et_core.envs import make_env
 from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.rollout import run_episodes
-from run_graph import ROBOT_INSTALL, Graph, GraphOptions
+from et_graph.graph import Graph, GraphOptions
+from run_graph import ROOT
+
+ROBOT_ENV = ROOT / "scripts" / "robot_env.sh"
+ROBOT_INSTALL = ROOT / "ros_ws" / "install-robot"
 
 SEED = EVAL_SEED_BASE + 3
 
@@ -27,7 +31,7 @@ def test_agents_on_python_3_12_without_torch_play_the_offline_episode(
             policy=str(tiny_pushing_policy),
             log_dir=str(tmp_path / "logs"),
             pose_reliability="reliable",
-            agent_profile="robot",
+            agent_env_script=str(ROBOT_ENV),
         )
     )
     graph.start()

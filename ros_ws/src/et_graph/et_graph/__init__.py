@@ -1,0 +1,1 @@
+"""The launch-free orchestrator library (rclpy): et_graph.graph."""

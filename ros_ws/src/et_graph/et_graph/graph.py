@@ -1,0 +1,626 @@
+"""The orchestrator library: start the ROS 2 graph's nodes as processes, run episodes, read
+the recording back (``Graph``, ``GraphOptions``, ``EpisodeReport``, ``read_recording``).
+
+Every node runs as its own process -- the executables colcon installed, found through the ament
+index (``<prefix>/lib/<pkg>/<exe>``, what ``ros2 run`` runs) -- with
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and its own ``ROS_DOMAIN_ID``. The command line is
+``scripts/run_graph.py``; robot mode (``scripts/run_robots.py``), replay, the benchmarks and the
+tests build on this.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+REQUEST_BUDGET_S = {"lockstep": 1.0, "realtime": 0.05}
+"""How long an agent waits for its field answers, by mode: a decision must fit the 0.25 s period
+in real time; in lockstep the simulator waits for the agents anyway."""
+
+
+def executable(package: str, name: str, prefixes: str | None = None) -> str:
+    """The installed executable ``name`` of ``package``: ``<prefix>/lib/<package>/<name>`` for
+    the first prefix of ``prefixes`` (an ``AMENT_PREFIX_PATH``; this process's by default)
+    that has it, as ``ros2 run`` finds it."""
+    search = prefixes if prefixes is not None else os.environ.get("AMENT_PREFIX_PATH", "")
+    for prefix in filter(None, search.split(os.pathsep)):
+        path = Path(prefix) / "lib" / package / name
+        if path.exists():
+            return str(path)
+    raise FileNotFoundError(
+        f"no {package}/{name} under AMENT_PREFIX_PATH: build the workspace "
+        "(bash scripts/bootstrap.sh) and source scripts/env.sh"
+    )
+
+
+def profile_env(env_script: str | Path) -> dict[str, str]:
+    """The environment a ``source``-able script sets up (e.g. scripts/robot_env.sh, the Python
+    3.12 robot profile)."""
+    result = subprocess.run(
+        ["bash", "-c", f"source {env_script} && env -0"], capture_output=True, check=True
+    )
+    pairs = (item.split("=", 1) for item in result.stdout.decode().split("\0") if "=" in item)
+    return dict(pairs)
+
+
+@dataclass
+class EpisodeReport:
+    episode: int
+    seed: int
+    success: bool
+    final_distance_m: float
+    performance: float
+    comm_cost: int
+    fields_returned: int
+    lost_agents: list[int]
+    wall_s: float
+    restarts: list[str] = field(default_factory=list)
+    """Every node restarted during the episode, with its exit code and the step."""
+
+
+@dataclass
+class GraphOptions:
+    task: str = "pushing"
+    policy: str = ""
+    """Policy directory (required to start agents)."""
+    mode: str = "lockstep"
+    speed: float = 1.0
+    mocap_rate_hz: float = 120.0
+    domain_id: int | None = None
+    record: str | None = None
+    log_dir: str = "runs/graph/logs"
+    lockstep_timeout_s: float = 5.0
+    agent_env_script: str | None = None
+    """Run the agents in the environment this script sets up (scripts/robot_env.sh: the Python
+    3.12 robot profile, no torch) instead of this process's; the rest of the graph here."""
+    max_restarts: int = 2
+    """A server or agent process that dies is restarted up to this many times per run; then
+    the run stops (every robot gets a zero command)."""
+    """Lockstep: an agent silent this long (wall) is declared lost; well above the 1 s answer
+    budget, so that only a dead agent, not a loaded machine, loses its robot."""
+    failure: str = "config"
+    teams: int = 1
+    """Teams of N robots, each with its own payload and server, side by side in one world."""
+    team_spacing_m: float = 3.0
+    agents_per_process: int = 1
+    """Agent nodes per process (one executor); >1 keeps large graphs' process count modest."""
+    request_budget_s: float | None = None
+    """How long an agent waits for its field answer before acting on what it holds [s]. None:
+    0.05 in real time (a decision must fit the 0.25 s period), 1.0 in lockstep (the simulator
+    waits for every agent, so a loaded machine must not change the episode)."""
+    pose_reliability: str = "best_effort"
+    """Mocap pose QoS, simulator and servers alike: ``best_effort`` (what vrpn_mocap offers;
+    samples may be dropped under load) or ``reliable`` (none lost: lockstep = offline exactly)."""
+    extra_sim_params: list[str] = field(default_factory=list)
+
+
+class Graph:
+    """The node processes of one run plus the orchestrator's own rclpy node."""
+
+    def __init__(self, options: GraphOptions) -> None:
+        self.options = options
+        self.domain_id = options.domain_id or random.Random(os.getpid()).randint(100, 200)
+        self.env = dict(os.environ)
+        # Loopback only, in our own domain: nothing leaves this machine.
+        self.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        self.env["ROS_DOMAIN_ID"] = str(self.domain_id)
+        self.env.pop("ROS_STATIC_PEERS", None)
+        self.env["PYTHONUNBUFFERED"] = "1"
+        os.environ.update(
+            ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(self.domain_id)
+        )
+        self.processes: dict[str, subprocess.Popen] = {}
+        self.commands: dict[str, list[str]] = {}
+        self.envs: dict[str, dict[str, str]] = {}
+        self.restart_counts: dict[str, int] = {}
+        self.logs: dict[str, Path] = {}
+        self.expected_exit: set[str] = set()
+        self.num_agents = 0
+        self.team_reports: dict[int, list[EpisodeReport]] = {}
+
+    # ---- processes ------------------------------------------------------------------------
+    def start_process(
+        self, name: str, command: list[str], env: dict[str, str] | None = None
+    ) -> None:
+        """Start one node process ``name`` (logged to ``<log_dir>/<name>.log``, stopped by
+        :meth:`stop`) with this graph's ROS environment (own domain id, loopback-only discovery
+        unless robot mode widens it)."""
+        log_dir = Path(self.options.log_dir)
+        log_dir.mkdir(parents=True, exist_ok=True)
+        log = log_dir / f"{name}.log"
+        self.logs[name] = log
+        self.commands[name] = command
+        self.envs[name] = env or self.env
+        self.processes[name] = subprocess.Popen(
+            command,
+            env=self.envs[name],
+            stdout=log.open("w"),
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+
+    def team_namespace(self, team: int) -> str:
+        return "" if self.options.teams == 1 else f"/team_{team}"
+
+    def team_robots(self, team: int) -> list[str]:
+        n = self.num_agents
+        return [f"robot_{n * team + i}" for i in range(n)]
+
+    def start(self) -> None:
+        from et_core.config import load_task_config
+
+        o = self.options
+        config = load_task_config(o.task)
+        self.config = config
+        self.num_agents = n = config.num_agents
+        policy = str(Path(o.policy).resolve())
+        common = ["--ros-args", "-p", f"task:={o.task}"]
+        sim_params = {
+            "mode": o.mode,
+            "speed": o.speed,
+            "mocap_rate_hz": o.mocap_rate_hz,
+            "lockstep_timeout_s": o.lockstep_timeout_s,
+            "failure": o.failure,
+            "teams": o.teams,
+            "team_spacing_m": o.team_spacing_m,
+            "pose_reliability": o.pose_reliability,
+        }
+        sim_args = [a for k, v in sim_params.items() for a in ("-p", f"{k}:={v}")]
+        self.start_process(
+            "sim", [executable("et_sim", "sim_node"), *common, *sim_args, *o.extra_sim_params]
+        )
+        for team in range(o.teams):
+            ns = self.team_namespace(team)
+            team_args = (
+                []
+                if o.teams == 1
+                else [
+                    "-r",
+                    f"__ns:={ns}",
+                    "-p",
+                    f"payload_name:=payload_{team}",
+                    "-p",
+                    f"robot_names:=[{','.join(self.team_robots(team))}]",
+                    "-p",
+                    f"origin_y_m:={team * o.team_spacing_m}",
+                ]
+            )
+            state_file = Path(o.log_dir).resolve() / f"server{ns.replace('/', '_')}.state.json"
+            state_file.unlink(missing_ok=True)  # a previous run's episode is not ours
+            self.start_process(
+                f"server{ns.replace('/', '_')}",
+                [
+                    executable("et_server", "server_node"),
+                    *common,
+                    *team_args,
+                    "-p",
+                    f"pose_reliability:={o.pose_reliability}",
+                    # The simulator's /clock is the poses' time base (the future-stamp check).
+                    "-p",
+                    "use_sim_time:=true",
+                    # The episode's ledger survives a restart of this server.
+                    "-p",
+                    f"state_file:={state_file}",
+                ],
+            )
+        if o.record:
+            self.start_process(
+                "recorder",
+                [
+                    executable("et_server", "recorder_node"),
+                    "--ros-args",
+                    "-p",
+                    f"output:={Path(o.record).resolve()}",
+                ],
+            )
+        agents = [(team, i) for team in range(o.teams) for i in range(n)]
+        budget_s = o.request_budget_s
+        if budget_s is None:
+            budget_s = REQUEST_BUDGET_S[o.mode]
+        # Lockstep: a step may take long on a loaded machine while the simulator waits; the
+        # agents' stale-broadcast stop (0.5 s, for real time) would only add noise there.
+        stale_s = o.lockstep_timeout_s if o.mode == "lockstep" else 0.5
+        agent_prefixes, agent_env = None, None
+        if o.agent_env_script:
+            agent_env = profile_env(o.agent_env_script)
+            for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID", "PYTHONUNBUFFERED"):
+                agent_env[key] = self.env[key]
+            agent_env.pop("ROS_STATIC_PEERS", None)
+            agent_prefixes = agent_env.get("AMENT_PREFIX_PATH", "")
+        if o.agents_per_process <= 1:
+            for team, i in agents:
+                robot = self.team_robots(team)[i] if o.teams > 1 else f"robot_{i}"
+                name = f"agent_{i}" if o.teams == 1 else f"agent_{robot}"
+                ns_args = [] if o.teams == 1 else ["-r", f"__ns:={self.team_namespace(team)}"]
+                self.start_process(
+                    name,
+                    [
+                        executable("et_agent", "agent_node", agent_prefixes),
+                        *common,
+                        "-p",
+                        f"agent_index:={i}",
+                        "-p",
+                        f"robot_name:={robot}",
+                        "-p",
+                        f"policy:={policy}",
+                        "-p",
+                        f"request_budget_s:={budget_s}",
+                        "-p",
+                        f"stale_after_s:={stale_s}",
+                        "-r",
+                        f"__node:=et_agent_{robot}",
+                        *ns_args,
+                    ],
+                    env=agent_env,
+                )
+        else:
+            for g in range(0, len(agents), o.agents_per_process):
+                specs = []
+                for team, i in agents[g : g + o.agents_per_process]:
+                    robot = self.team_robots(team)[i] if o.teams > 1 else f"robot_{i}"
+                    specs += ["--agent", f"{self.team_namespace(team)}:{i}:{robot}"]
+                self.start_process(
+                    f"agents_{g // o.agents_per_process}",
+                    [
+                        executable("et_agent", "agent_group", agent_prefixes),
+                        "--task",
+                        o.task,
+                        "--policy",
+                        policy,
+                        "--request-budget-s",
+                        str(budget_s),
+                        "--stale-after-s",
+                        str(stale_s),
+                        *specs,
+                    ],
+                    env=agent_env,
+                )
+        self.init_ros()
+
+    def init_ros(self) -> None:
+        """Start the orchestrator's own node (clients, subscriptions); :meth:`start` calls it."""
+        import rclpy
+        from et_interfaces.msg import CommCost, CommEvent, EpisodeResult, StepTick
+        from et_interfaces.srv import ResetEpisode
+        from rclpy.node import Node
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        rclpy.init()
+        self.rclpy = rclpy
+        self.node = Node("et_orchestrator")
+        reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        # Keyed by (team, episode).
+        self.results: dict[tuple[int, int], object] = {}
+        self.costs: dict[tuple[int, int], int] = {}
+        self.fields: dict[tuple[int, int], int] = {}
+        self.last_tick = (-1, -1)
+        self.server_resets = []
+        for team in range(self.options.teams):
+            ns = self.team_namespace(team)
+            self.node.create_subscription(
+                EpisodeResult,
+                f"{ns}/et/episode_result",
+                lambda m, t=team: self.results.__setitem__((t, m.episode), m),
+                reliable,
+            )
+            self.node.create_subscription(
+                CommCost, f"{ns}/et/comm_cost", lambda m, t=team: self._on_cost(t, m), reliable
+            )
+            self.node.create_subscription(
+                CommEvent,
+                f"{ns}/et/comm_events",
+                lambda m, t=team: self._on_event(t, m),
+                reliable,
+            )
+            self.server_resets.append(
+                self.node.create_client(ResetEpisode, f"{ns}/et/server/reset")
+            )
+        self.node.create_subscription(
+            StepTick,
+            f"{self.team_namespace(0)}/et/tick",
+            lambda m: setattr(self, "last_tick", (m.episode, m.step)),
+            reliable,
+        )
+        self.sim_reset = self.node.create_client(ResetEpisode, "/et/sim/reset")
+        self.server_reset = self.server_resets[0]
+
+    def _on_cost(self, team: int, msg) -> None:
+        key = (team, msg.episode)
+        self.costs[key] = max(self.costs.get(key, 0), msg.episode_cost)
+
+    def _on_event(self, team: int, msg) -> None:
+        if msg.accepted:
+            key = (team, msg.episode)
+            self.fields[key] = self.fields.get(key, 0) + msg.fields_returned
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.rclpy.spin_once(self.node, timeout_sec=min(0.05, max(end - time.monotonic(), 0)))
+
+    def log_warnings(self) -> list[str]:
+        """Every WARN/ERROR line the node processes logged (``<name>: <line>``), for a report
+        that says why a run degraded (a missed answer, a snapshot frozen without a pose)."""
+        lines = []
+        for name, log in self.logs.items():
+            if log.exists():
+                text = log.read_text(errors="replace").splitlines()
+                lines += [f"{name}: {ln}" for ln in text if "[WARN]" in ln or "[ERROR]" in ln]
+        return lines
+
+    def failed_processes(self) -> dict[str, int]:
+        return {
+            name: proc.returncode
+            for name, proc in self.processes.items()
+            if proc.poll() is not None and name not in self.expected_exit
+        }
+
+    def wait_ready(self, timeout_s: float = 90.0) -> None:
+        """Until services answer and every agent, server and the recorder are connected."""
+        n = self.num_agents
+        deadline = time.monotonic() + timeout_s
+        rec = 1 if self.options.record else 0
+        count = self.node.count_subscribers
+        while time.monotonic() < deadline:
+            failed = self.failed_processes()
+            if failed:
+                raise RuntimeError(
+                    f"nodes exited during start-up: {failed}; logs in {self.options.log_dir}"
+                )
+            # Subscriber counts include the orchestrator's own subscriptions.
+            ready = self.sim_reset.service_is_ready()
+            for team in range(self.options.teams):
+                ns = self.team_namespace(team)
+                robots = (
+                    self.team_robots(team)
+                    if self.options.teams > 1
+                    else [f"robot_{i}" for i in range(n)]
+                )
+                ready = ready and (
+                    self.server_resets[team].service_is_ready()
+                    and self.node.count_publishers(f"{ns}/et/agent_steps") >= n
+                    and count(f"{ns}/et/broadcast") >= n + rec
+                    and count(f"{ns}/et/tick") >= 1 + rec + (1 if team == 0 else 0)
+                    and count(f"{ns}/et/agent_steps") >= 1 + rec
+                    and count(f"{ns}/et/comm_events") >= 1 + rec
+                    and count(f"{ns}/et/comm_cost") >= 1 + rec
+                    and count(f"{ns}/et/episode_result") >= 1 + rec
+                    and all(count(f"/{r}/cmd_vel") >= 1 + rec for r in robots)
+                )
+            if ready:
+                self.spin_for(1.0)  # let the nodes' own matching settle too
+                return
+            self.spin_for(0.1)
+        raise TimeoutError(f"graph not ready after {timeout_s} s; logs in {self.options.log_dir}")
+
+    def call(self, client, request, timeout_s: float = 10.0, resend_after_s: float | None = 2.0):
+        """Call a service asynchronously and spin until the answer (or ``timeout_s``).
+
+        Without an answer after ``resend_after_s`` the request is sent again: a service can
+        take a request before its reply writer has matched our reply reader (DDS discovery is
+        asymmetric) and then drop the reply (ros2/rmw_fastrtps#842), most often on a loaded
+        machine. Our services are safe to repeat: the simulator ignores a reset to the episode
+        and seed it is already running, a server reset or a goal set twice is set once, and a
+        repeated field request is refused, not charged twice. ``None`` sends once.
+        """
+        futures = [client.call_async(request)]
+        start = sent = time.monotonic()
+        while not any(f.done() for f in futures):  # a slow first answer is as good as a later
+            now = time.monotonic()
+            if now - start > timeout_s:
+                raise TimeoutError(f"no answer from {client.srv_name} within {timeout_s} s")
+            if resend_after_s is not None and now - sent > resend_after_s:
+                print(
+                    f"run_graph: no answer from {client.srv_name} after {resend_after_s} s: "
+                    "sending the request again",
+                    file=sys.stderr,
+                )
+                futures.append(client.call_async(request))
+                sent = now
+            self.rclpy.spin_once(self.node, timeout_sec=0.05)
+        return next(f for f in futures if f.done()).result()
+
+    def run_episode(
+        self,
+        episode: int,
+        seed: int,
+        timeout_s: float = 600.0,
+        kill_at: tuple[str, int] | None = None,
+        on_step: Callable[[int], None] | None = None,
+    ) -> EpisodeReport:
+        """Run one episode (every team); ``kill_at = (node, step)`` SIGKILLs a node mid-way;
+        ``on_step(k)`` is called when the simulator's tick advances, with its newest step k
+        (once per step at most; steps that arrive together are passed once, the newest).
+
+        Returns team 0's report; every team's is in ``self.team_reports[episode]``.
+        """
+        from et_interfaces.srv import ResetEpisode
+
+        start = time.monotonic()
+        for client in self.server_resets:
+            self.call(client, ResetEpisode.Request(seed=seed, episode=episode))
+        self.call(self.sim_reset, ResetEpisode.Request(seed=seed, episode=episode))
+        teams = range(self.options.teams)
+        seen_step = -1
+        restarts: list[str] = []
+        while not all((t, episode) in self.results for t in teams):
+            if time.monotonic() - start > timeout_s:
+                raise TimeoutError(f"episode {episode} did not finish within {timeout_s} s")
+            self._restart_dead(restarts, f"step {self.last_tick[1]}")
+            if on_step and self.last_tick[0] == episode and self.last_tick[1] > seen_step:
+                seen_step = self.last_tick[1]
+                on_step(seen_step)
+            if kill_at and self.last_tick == (episode, kill_at[1]):
+                print(f"run_graph: killing {kill_at[0]} at step {kill_at[1]}", file=sys.stderr)
+                self.kill(kill_at[0])
+                kill_at = None
+            self.rclpy.spin_once(self.node, timeout_sec=0.05)
+        self.spin_for(0.3)  # the last cost and event messages
+        wall = time.monotonic() - start
+        reports = []
+        for t in teams:
+            result = self.results[(t, episode)]
+            reports.append(
+                EpisodeReport(
+                    episode=episode,
+                    seed=seed + t,
+                    success=bool(result.success),
+                    final_distance_m=result.final_distance_m,
+                    performance=result.performance,
+                    comm_cost=self.costs.get((t, episode), 0),
+                    fields_returned=self.fields.get((t, episode), 0),
+                    lost_agents=list(result.lost_agents),
+                    wall_s=wall,
+                    restarts=list(restarts),
+                )
+            )
+        self.team_reports[episode] = reports
+        return reports[0]
+
+    def _restart_dead(self, restarts: list[str], when: str) -> None:
+        """Restart every server or agent process that died (up to ``max_restarts`` each),
+        noting it in ``restarts``; a dead simulator, or one restart too many, ends the run."""
+        for name, code in self.failed_processes().items():
+            count = self.restart_counts.get(name, 0)
+            if name.startswith("sim") or count >= self.options.max_restarts:
+                raise RuntimeError(
+                    f"{name} died (exit code {code}) at {when}"
+                    + ("" if name.startswith("sim") else f" after {count} restarts")
+                    + f"; see {self.logs[name]}"
+                )
+            self.restart_counts[name] = count + 1
+            note = f"{name} died (exit code {code}) at {when}: restarted ({count + 1})"
+            print(f"run_graph: {note}", file=sys.stderr)
+            restarts.append(note)
+            log = self.logs[name]
+            self.processes[name] = subprocess.Popen(
+                self.commands[name],
+                env=self.envs[name],
+                stdout=log.open("a"),
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                start_new_session=True,
+            )
+
+    def set_goal(self, x_m: float, y_m: float) -> None:
+        """Move the goal for the following episodes (simulator and every team's server)."""
+        from et_interfaces.srv import SetGoal
+
+        clients = [self.node.create_client(SetGoal, "/et/sim/set_goal")] + [
+            self.node.create_client(SetGoal, f"{self.team_namespace(t)}/et/server/set_goal")
+            for t in range(self.options.teams)
+        ]
+        for client in clients:
+            answer = self.call(client, SetGoal.Request(x_m=x_m, y_m=y_m))
+            if not answer.success:
+                raise RuntimeError(f"{client.srv_name}: {answer.message}")
+
+    def kill(self, name: str, sig: int = signal.SIGKILL, expected: bool = True) -> None:
+        """Kill one node (for failure tests); it is then not counted as a failure, unless
+        ``expected`` is False (a crash: the run restarts it)."""
+        if expected:
+            self.expected_exit.add(name)
+        os.killpg(self.processes[name].pid, sig)
+
+    def stop(self, grace_s: float = 10.0) -> dict[str, int]:
+        """SIGINT everything, then escalate; returns the exit codes."""
+        if getattr(self, "node", None) is not None:
+            self.node.destroy_node()
+            self.rclpy.try_shutdown()
+            self.node = None
+        for sig, wait in ((signal.SIGINT, grace_s), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
+            alive = [p for p in self.processes.values() if p.poll() is None]
+            if not alive:
+                break
+            for proc in alive:
+                try:
+                    os.killpg(proc.pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + wait
+            while time.monotonic() < deadline and any(p.poll() is None for p in alive):
+                time.sleep(0.05)
+            if sig != signal.SIGINT and alive:
+                names = [n for n, p in self.processes.items() if p in alive]
+                print(
+                    f"run_graph: escalated to {signal.Signals(sig).name} for {names}",
+                    file=sys.stderr,
+                )
+        return {name: proc.returncode for name, proc in self.processes.items()}
+
+
+def read_recording(path: str | Path) -> dict:
+    """Message counts per topic and payload positions per episode, by an independent decoder."""
+    from mcap_ros2.reader import read_ros2_messages
+
+    counts: dict[str, int] = {}
+    payload: list[tuple[float, float, float]] = []
+    episodes: list[tuple[float, int]] = []
+    ticks: set[tuple[int, int]] = set()  # (episode, step); a tick may be re-sent
+    for item in read_ros2_messages(str(path)):
+        topic = item.channel.topic
+        counts[topic] = counts.get(topic, 0) + 1
+        if topic.endswith("/payload/pose"):
+            stamp = item.ros_msg.header.stamp
+            position = item.ros_msg.pose.position
+            payload.append((stamp.sec + stamp.nanosec * 1e-9, position.x, position.y))
+        elif topic == "/et/tick":
+            ticks.add((item.ros_msg.episode, item.ros_msg.step))
+            if item.ros_msg.step == 0:
+                stamp = item.ros_msg.header.stamp
+                episodes.append((stamp.sec + stamp.nanosec * 1e-9, item.ros_msg.episode))
+    return {
+        "counts": counts,
+        "payload": payload,
+        "episode_starts": sorted(set(episodes)),
+        "tick_steps": sorted(ticks),
+    }
+
+
+def plot_run(
+    recording: dict,
+    goal: tuple[float, float],
+    png: str | Path,
+    reports: list[EpisodeReport],
+    success_radius_m: float,
+) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    starts = sorted(recording["episode_starts"]) + [(float("inf"), -1)]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for (t0, episode), (t1, _) in itertools.pairwise(starts):
+        path = [(x, y) for t, x, y in recording["payload"] if t0 - 1e-6 <= t < t1 - 1e-6]
+        if path:
+            xs, ys = zip(*path)
+            ok = next((r.success for r in reports if r.episode == episode), None)
+            ax.plot(xs, ys, lw=1.5, label=f"episode {episode} ({'success' if ok else 'failure'})")
+    ax.add_patch(
+        plt.Circle(
+            goal,
+            success_radius_m,
+            color="tab:green",
+            alpha=0.2,
+            label=f"goal ({success_radius_m} m)",
+        )
+    )
+    ax.plot(*goal, "g*", ms=12)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal")
+    ax.set_title("payload from the recorded mocap stream")
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    fig.savefig(png, dpi=120)
+    plt.close(fig)
