@@ -292,3 +292,14 @@ def test_goal_can_be_moved(pushing):
     server.builder.set_goal(0.0, 1.0)
     after = server.freeze(0, 0.0).broadcast[6:8]
     assert before.tolist() == pytest.approx([2.5, 0.0]) and after.tolist() == pytest.approx([0, 1])
+
+
+def test_agent_default_node_names_are_unique_per_robot():
+    from et_agent.agent_node import default_node_name
+
+    assert default_node_name(["agent_node", "--ros-args", "-p", "agent_index:=2"]) == (
+        "et_agent_robot_2"
+    )
+    argv = ["x", "--ros-args", "-p", "agent_index:=1", "-p", "robot_name:=turtle_a"]
+    assert default_node_name(argv) == "et_agent_turtle_a"
+    assert default_node_name(["agent_node"]) == "et_agent_robot_0"

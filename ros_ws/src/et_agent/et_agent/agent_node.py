@@ -10,6 +10,7 @@ goes stale and on shutdown.
 
 from __future__ import annotations
 
+import itertools
 import sys
 from dataclasses import dataclass
 from typing import Any
@@ -347,8 +348,24 @@ def stop_robot(node: AgentNode) -> None:
         node.final_stop()
 
 
+def default_node_name(argv: list[str]) -> str:
+    """``et_agent_<robot>``, from the ``robot_name`` (else ``agent_index``) parameter given on
+    the command line, so that one ``ros2 run et_agent agent_node ...`` per robot gives unique
+    node names without a remap (a ``__node:=`` remap still wins)."""
+    values = {}
+    for flag, item in itertools.pairwise(argv):
+        if flag in ("-p", "--param") and ":=" in item:
+            key, value = item.split(":=", 1)
+            values[key] = value
+    if "robot_name" in values:
+        return f"et_agent_{values['robot_name']}"
+    return f"et_agent_robot_{values.get('agent_index', '0')}"
+
+
 def main(args: list[str] | None = None) -> None:
-    run_nodes("et_agent", lambda: [AgentNode()], args, on_exit=stop_robot)
+    argv = sys.argv if args is None else args
+    name = default_node_name(list(argv))
+    run_nodes("et_agent", lambda: [AgentNode(name=name)], args, on_exit=stop_robot)
 
 
 if __name__ == "__main__":
