@@ -29,6 +29,7 @@ from et_core.config import TaskConfig, load_task_config
 from et_core.envs import make_env
 from et_core.evaluate import EVAL_SEED_BASE, EvalResult, evaluate
 from et_core.heuristics import heuristic_for
+from et_core.layout import low_period_steps, schedule_on
 from et_core.policy import METADATA_FILE, PolicyError, load_policy
 from et_core.train import maddpg_cli_args
 
@@ -191,11 +192,9 @@ def schedule_cost(config: TaskConfig, mode: str) -> int:
     env = make_env(config, 1, comm_mode="none")
     steps = config.timing.episode_steps
     per_step = env.num_agents * env.num_agents * env.num_fields
-    if mode == "high":
-        return steps * per_step
-    if mode == "low":
-        return sum(1 for k in range(steps) if k % env.low_period_steps == 0) * per_step
-    return 0
+    if mode == "event":
+        return 0  # learned, not a schedule
+    return sum(schedule_on(mode, k, low_period_steps(config)) for k in range(steps)) * per_step
 
 
 def train_command(shipped: Shipped) -> tuple[str, list[str]]:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from et_core.config import TaskConfig
-from et_core.layout import FieldLayout, assemble_observation
+from et_core.layout import FieldLayout, assemble_observation, low_period_steps, schedule_on
 
 
 @dataclass
@@ -42,9 +42,7 @@ class AgentLogic:
         self.mode = policy.comm_mode
         self.low = np.asarray(policy.metadata["control_low"], dtype=float)
         self.high = np.asarray(policy.metadata["control_high"], dtype=float)
-        self.low_period_steps = max(
-            1, round(config.comm.low_rate_period_s / config.timing.control_period_s)
-        )
+        self.low_period_steps = low_period_steps(config)
         self.reset()
 
     def reset(self) -> None:
@@ -60,7 +58,7 @@ class AgentLogic:
             if step == 0:
                 self.reset()
             return self.next_agents.copy(), self.next_fields.copy()
-        on = self.mode == "high" or (self.mode == "low" and step % self.low_period_steps == 0)
+        on = schedule_on(self.mode, step, self.low_period_steps)
         return np.full(n, on), np.full(num_fields, on)
 
     def decide(

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import torch
 
-from et_core.layout import MASKED_VALUE, FieldLayout
+from et_core.layout import MASKED_VALUE, FieldLayout, schedule_on
 
 
 def dim_to_field(layout: FieldLayout, device: torch.device | str = "cpu") -> torch.Tensor:
@@ -42,14 +42,7 @@ def schedule_mask(
     device: torch.device | str = "cpu",
 ) -> torch.Tensor:
     """Receive mask ``(B, N, N, L)`` of a fixed schedule (``high``, ``low``, ``none``) at ``step``."""
-    if mode == "high":
-        on = True
-    elif mode == "low":
-        on = step % low_period_steps == 0
-    elif mode in ("none", "event"):
-        on = False
-    else:
-        raise ValueError(f"unknown comm mode {mode!r}")
+    on = schedule_on(mode, step, low_period_steps)
     shape = (batch, num_agents, num_agents, num_fields)
     return torch.full(shape, on, dtype=torch.bool, device=device)
 

@@ -42,6 +42,25 @@ class FieldLayout:
         return tuple(f for f, size in enumerate(self.sizes) for _ in range(size))
 
 
+def low_period_steps(config) -> int:
+    """Control steps between two exchanges of the ``low`` schedule (the config's period)."""
+    return max(1, round(config.comm.low_rate_period_s / config.timing.control_period_s))
+
+
+def schedule_on(mode: str, step: int, period_steps: int) -> bool:
+    """Whether a fixed schedule exchanges everything at control ``step``: ``high`` every step,
+    ``low`` at the steps whose start is a multiple of its period (t = 0 included), ``none`` (and
+    ``event``, whose requests are learned) never. The one rule the simulator, the agent nodes
+    and the results page use."""
+    if mode == "high":
+        return True
+    if mode == "low":
+        return step % period_steps == 0
+    if mode in ("none", "event"):
+        return False
+    raise ValueError(f"unknown comm mode {mode!r}")
+
+
 def assemble_observation(
     broadcast: np.ndarray,
     own_fields: np.ndarray,

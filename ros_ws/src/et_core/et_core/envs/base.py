@@ -26,6 +26,7 @@ from et_core.comm import (
     step_cost,
 )
 from et_core.config import COMM_MODES, TaskConfig
+from et_core.layout import low_period_steps
 
 
 def episode_generator(seed: int, stream: int) -> np.random.Generator:
@@ -76,9 +77,7 @@ class TaskEnv:
         self.num_fields = self.field_layout.num_fields
         self.field_dims = self.field_layout.num_dims
         self._dim_to_field = dim_to_field(self.field_layout, self.device)
-        self.low_period_steps = max(
-            1, round(config.comm.low_rate_period_s / config.timing.control_period_s)
-        )
+        self.low_period_steps = low_period_steps(config)
         self.step_count = 0
         self._u_low, self._u_high = self.control_bounds()
         self._u_low = self._u_low.to(self.device, dtype)

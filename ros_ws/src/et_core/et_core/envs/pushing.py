@@ -21,10 +21,10 @@ from typing import NamedTuple
 
 import torch
 
-from et_core.comm import FieldLayout
 from et_core.config import PushingConfig
 from et_core.envs.base import TaskEnv, episode_generator
 from et_core.geometry import to_frame, wrap_angle
+from et_core.layout import FieldLayout
 from et_core.physics import (
     circle_circle_forces,
     circle_square_contact,

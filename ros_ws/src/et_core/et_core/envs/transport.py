@@ -13,10 +13,10 @@ import math
 
 import torch
 
-from et_core.comm import FieldLayout
 from et_core.config import TransportConfig
 from et_core.envs.base import TaskEnv, episode_generator
 from et_core.geometry import wrap_angle
+from et_core.layout import FieldLayout
 from et_core.physics import integrate_payload
 
 
