@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import rclpy
 from et_core.config import load_task_config
-from et_core.layout import PolicyError
+from et_core.layout import MASKED_VALUE, PolicyError
 from et_core.names import request_service
 from et_core.runtime import load_runtime
 from et_interfaces.msg import AgentStep, PayloadBroadcast
@@ -142,7 +142,7 @@ class AgentNode(Node):
         self.client = self.create_client(RequestFields, request_service(self.robot_name))
         self.create_subscription(PayloadBroadcast, "et/broadcast", self.on_broadcast, RELIABLE)
         self.last_broadcast_s: float | None = None
-        self.last_own = -np.ones(self.num_dims)
+        self.last_own = np.full(self.num_dims, MASKED_VALUE)
         self.pending: PendingStep | None = None
         self.last_decided: tuple[int, int] | None = None
         self.last_step_msg: AgentStep | None = None
@@ -288,7 +288,7 @@ class AgentNode(Node):
         agent_mask, field_mask = pending.agent_mask, pending.field_mask
         self.last_decided = (msg.episode, msg.step)
         n, d, num_fields = self.config.num_agents, self.num_dims, self.num_fields
-        others = -np.ones((n, d))
+        others = np.full((n, d), MASKED_VALUE)
         received = np.zeros((n, num_fields), dtype=bool)
         if answer is not None and self.safety is not None:
             self.safety.on_answer(self.now_s())

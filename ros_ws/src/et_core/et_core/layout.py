@@ -42,6 +42,18 @@ class FieldLayout:
         return tuple(f for f, size in enumerate(self.sizes) for _ in range(size))
 
 
+def agent_decision(out: np.ndarray, metadata: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One agent's actor output in [-1, 1] -> ``(u (2,) in SI units within the trained bounds,
+    c (N,), d (L,))``; a fixed-schedule policy chooses no communication: c, d = -1."""
+    low = np.asarray(metadata["control_low"], dtype=np.float64)
+    high = np.asarray(metadata["control_high"], dtype=np.float64)
+    u = low + (out[:2] + 1.0) * 0.5 * (high - low)  # as et_core.networks.scale_control
+    n, num_fields = metadata["num_agents"], len(metadata["fields"])
+    if metadata["comm_mode"] == "event":
+        return u, out[2 : 2 + n], out[2 + n : 2 + n + num_fields]
+    return u, np.full(n, MASKED_VALUE), np.full(num_fields, MASKED_VALUE)
+
+
 def low_period_steps(config) -> int:
     """Control steps between two exchanges of the ``low`` schedule (the config's period)."""
     return max(1, round(config.comm.low_rate_period_s / config.timing.control_period_s))

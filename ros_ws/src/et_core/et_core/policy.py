@@ -21,7 +21,7 @@ import torch
 from et_core.config import TaskConfig
 from et_core.envs import make_env
 from et_core.envs.base import TaskEnv
-from et_core.layout import PolicyError
+from et_core.layout import PolicyError, agent_decision
 from et_core.networks import Actor, scale_control
 from et_core.runtime import write_runtime
 
@@ -146,13 +146,7 @@ class LoadedPolicy:
         if obs.shape != (meta["obs_dim"],):
             raise ValueError(f"observation must have shape ({meta['obs_dim']},), got {obs.shape}")
         out = self.actor.forward_agent(agent, torch.as_tensor(obs, dtype=INFERENCE_DTYPE)[None])[0]
-        out = out.numpy()
-        low, high = np.asarray(meta["control_low"]), np.asarray(meta["control_high"])
-        u = low + (out[:2] + 1.0) * 0.5 * (high - low)
-        n, num_fields = meta["num_agents"], len(meta["fields"])
-        if self.comm_mode == "event":
-            return u, out[2 : 2 + n], out[2 + n : 2 + n + num_fields]
-        return u, -np.ones(n), -np.ones(num_fields)
+        return agent_decision(out.numpy(), meta)
 
 
 def load_policy(directory: str | Path, task_config: TaskConfig | None = None) -> LoadedPolicy:

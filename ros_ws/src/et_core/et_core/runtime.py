@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from et_core.layout import FieldLayout, PolicyError
+from et_core.layout import FieldLayout, PolicyError, agent_decision
 
 RUNTIME_FORMAT = "et-transport numpy actor"
 RUNTIME_VERSION = 1
@@ -90,8 +90,6 @@ class RuntimePolicy:
         self.weights, self.biases = weights, biases
         self.layout = FieldLayout(tuple(metadata["fields"]), tuple(metadata["field_sizes"]))
         self.broadcast_labels = tuple(metadata["broadcast"])
-        self._low = np.asarray(metadata["control_low"], dtype=np.float64)
-        self._high = np.asarray(metadata["control_high"], dtype=np.float64)
 
     @property
     def comm_mode(self) -> str:
@@ -118,12 +116,7 @@ class RuntimePolicy:
             x = x @ w[agent] + b[agent]
             if k < last:
                 x = np.maximum(x, 0.0)
-        out = np.tanh(x[0])
-        u = self._low + (out[:2] + 1.0) * 0.5 * (self._high - self._low)
-        n, num_fields = meta["num_agents"], len(meta["fields"])
-        if self.comm_mode == "event":
-            return u, out[2 : 2 + n], out[2 + n : 2 + n + num_fields]
-        return u, -np.ones(n), -np.ones(num_fields)
+        return agent_decision(np.tanh(x[0]), meta)
 
 
 def load_runtime(directory: str | Path) -> RuntimePolicy:

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from et_core.config import PushingConfig
+from et_core.layout import MASKED_VALUE
 from et_core.mocap import PoseRejected, PoseTrack
 from et_core.observation import SnapshotBuilder, WorldEstimate
 
@@ -211,9 +212,9 @@ class ObservationServer:
             message,
             step,
             stamp_s,
-            -np.ones(n * d),
+            np.full(n * d, MASKED_VALUE),
             np.zeros(n * num_fields, dtype=bool),
-            -np.ones(d),
+            np.full(d, MASKED_VALUE),
             0,
         )
 
@@ -287,7 +288,7 @@ class ObservationServer:
             w[agent] = False  # a stale robot's data is not delivered (and not charged)
         received = w[:, None] & z[None, :]
         dim_mask = received[:, list(self.layout.dim_index())]
-        values = np.where(dim_mask, snap.fields, -1.0).reshape(-1)
+        values = np.where(dim_mask, snap.fields, MASKED_VALUE).reshape(-1)
         fields_returned = int(received.sum())
         self.ledger.add(step, fields_returned)
         error = ""
