@@ -256,6 +256,9 @@ class Graph:
                         f"request_budget_s:={budget_s}",
                         "-p",
                         f"stale_after_s:={stale_s}",
+                        # One time base: header stamps on the simulator's /clock.
+                        "-p",
+                        "use_sim_time:=true",
                         "-r",
                         f"__node:=et_agent_{robot}",
                         *ns_args,
