@@ -398,10 +398,22 @@ def reproduce_line(policies: Path) -> list[str]:
             f"(Ray Tune, two at a time on this 2-core machine) in "
             f"{record['train_wall_s'] / 60:.1f} min"
         )
+    others = sorted(
+        d.name
+        for d in policies.iterdir()
+        if (d / "policy.json").exists() and d.name not in record.get("policies", [])
+    )
+    rest = (
+        f" The other policies ({', '.join(f'`{n}`' for n in others)}) were trained by their "
+        "recipes with `python -m et_core.train --recipe <name> --seed <s>` (two at a time) and "
+        "shipped with `scripts/ship_policy.py`."
+        if others
+        else ""
+    )
     return [
         (
             f"Reproduced: {how}{per_run}; shipping (1000-episode evaluation of every seed) "
-            f"{record.get('ship_wall_s', 0) / 60:.1f} min."
+            f"{record.get('ship_wall_s', 0) / 60:.1f} min.{rest}"
         ),
         "",
     ]
