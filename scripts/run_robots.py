@@ -24,6 +24,7 @@ from pathlib import Path
 
 import yaml
 from et_core.config import build_dataclass, load_task_config
+from et_core.names import agent_node_name
 from et_graph.graph import Graph, GraphOptions, executable
 from run_graph import ROOT
 
@@ -237,14 +238,9 @@ def launch_nodes(run: RobotRun) -> None:
                 "-p",
                 f"estop_timeout_s:={rig.estop_timeout_s}",
                 "-r",
-                f"__node:={agent_node_name(robot)}",
+                f"__node:={agent_node_name(robot.name)}",
             ],
         )
-
-
-def agent_node_name(robot: RobotSpec) -> str:
-    """The agent node of ``robot`` (unique per robot)."""
-    return f"et_agent_{robot.name}"
 
 
 def reset_estop(run: RobotRun, timeout_s: float = 5.0) -> dict[str, tuple[bool, str]]:
@@ -257,7 +253,7 @@ def reset_estop(run: RobotRun, timeout_s: float = 5.0) -> dict[str, tuple[bool, 
     for robot in run.rig.robots:
         client = run.reset_clients.get(robot.name)
         if client is None:
-            service = f"/{agent_node_name(robot)}/reset_estop"
+            service = f"/{agent_node_name(robot.name)}/reset_estop"
             client = run.reset_clients[robot.name] = run.graph.node.create_client(Trigger, service)
         deadline = time.monotonic() + timeout_s
         while not client.service_is_ready() and time.monotonic() < deadline:

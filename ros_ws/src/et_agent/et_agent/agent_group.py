@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from et_core.names import agent_node_name
 from et_ros.main import run_nodes
 from rclpy.parameter import Parameter
 
@@ -52,7 +53,7 @@ def main(args: list[str] | None = None) -> None:
         for spec in options.agent:
             namespace, index, robot = spec.split(":")
             yield AgentNode(
-                name=f"et_agent_{robot}",
+                name=agent_node_name(robot),
                 namespace=namespace or None,
                 overrides=[
                     Parameter("task", value=options.task),

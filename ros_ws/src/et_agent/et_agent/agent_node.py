@@ -19,7 +19,7 @@ import numpy as np
 import rclpy
 from et_core.config import load_task_config
 from et_core.layout import MASKED_VALUE, PolicyError
-from et_core.names import request_service
+from et_core.names import agent_node_name, request_service
 from et_core.runtime import load_runtime
 from et_interfaces.msg import AgentStep, PayloadBroadcast
 from et_interfaces.srv import RequestFields
@@ -59,7 +59,8 @@ class PendingStep:
         return (self.broadcast.episode, self.broadcast.step)
 
 
-# Every parameter, described (et_ros.params): read once at start-up, so all are read-only.
+# Every parameter, described (et_ros.params): read once at start-up, so all are read-only;
+# rclpy refuses a value outside a (low, high) range at declaration, so no bound is rechecked.
 PARAMETERS = {
     "agent_index": ("index i of this agent in the team (0 .. N-1)", 0, 255),
     "request_budget_s": (
@@ -112,8 +113,6 @@ class AgentNode(Node):
         p = described(self, PARAMETERS)
         self.index = int(p("agent_index", 0).value)
         self.request_budget_s = float(p("request_budget_s", 0.05).value)
-        if not self.request_budget_s > 0.0:
-            raise ValueError(f"request_budget_s must be > 0 s, got {self.request_budget_s}")
         self.config = load_task_config(p("task", "pushing").value)
         policy_dir = p("policy", "").value
         if not policy_dir:
@@ -357,9 +356,8 @@ def default_node_name(argv: list[str]) -> str:
         if flag in ("-p", "--param") and ":=" in item:
             key, value = item.split(":=", 1)
             values[key] = value
-    if "robot_name" in values:
-        return f"et_agent_{values['robot_name']}"
-    return f"et_agent_robot_{values.get('agent_index', '0')}"
+    robot = values.get("robot_name", f"robot_{values.get('agent_index', '0')}")
+    return agent_node_name(robot)
 
 
 def main(args: list[str] | None = None) -> None:

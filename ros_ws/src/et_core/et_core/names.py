@@ -10,3 +10,9 @@ def request_service(robot_name: str) -> str:
     SROS2 permissions can restrict to that robot's enclave), never a field of the message.
     Relative: a team's namespace applies."""
     return f"et/request_fields/{robot_name}"
+
+
+def agent_node_name(robot_name: str) -> str:
+    """The agent node that commands ``robot_name`` (unique per robot); its e-stop reset is
+    ``/<this>/reset_estop``."""
+    return f"et_agent_{robot_name}"

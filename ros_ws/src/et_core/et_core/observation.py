@@ -50,9 +50,8 @@ class SnapshotBuilder:
         self._env.reset([0])
         self.layout: FieldLayout = self._env.field_layout
         self.broadcast_labels = self._env.broadcast_labels
-
-    goal_m: tuple[float, float] | None = None
-    """The goal set with :meth:`set_goal` (None: the task's)."""
+        self.goal_m: tuple[float, float] | None = None
+        """The goal set with :meth:`set_goal` (None: the task's)."""
 
     def set_goal(self, x_m: float, y_m: float) -> None:
         """Use goal (x, y) [m] instead of the task's in the broadcast's x*^B."""

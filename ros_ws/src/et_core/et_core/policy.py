@@ -9,7 +9,6 @@ layout, or one whose weights do not match the recorded hash, with a message nami
 
 from __future__ import annotations
 
-import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,7 +22,7 @@ from et_core.envs import make_env
 from et_core.envs.base import TaskEnv
 from et_core.layout import PolicyError, agent_decision
 from et_core.networks import Actor, scale_control
-from et_core.runtime import write_runtime
+from et_core.runtime import file_sha256, write_runtime_of_actor
 
 POLICY_FORMAT_VERSION = 1
 ACTOR_FILE = "actor.pt"
@@ -81,10 +80,6 @@ def layout_metadata(env: TaskEnv, comm_mode: str) -> dict[str, Any]:
     }
 
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def save_policy(
     directory: str | Path,
     actor: Actor,
@@ -103,18 +98,12 @@ def save_policy(
         "format_version": POLICY_FORMAT_VERSION,
         **layout_metadata(env, comm_mode),
         "network": {"hidden": hidden, "layers": layers, "activation": "relu", "output": "tanh"},
-        "actor_sha256": _sha256(actor_path),
+        "actor_sha256": file_sha256(actor_path),
         **extra,
     }
     (directory / METADATA_FILE).write_text(json.dumps(metadata, indent=2, sort_keys=False) + "\n")
     # The torch-free runtime a robot loads (et_core.runtime), from the same weights.
-    body = actor.body
-    write_runtime(
-        directory,
-        [w.detach().double().cpu().numpy() for w in body.weights],
-        [b.detach().double().cpu().numpy() for b in body.biases],
-        metadata,
-    )
+    write_runtime_of_actor(directory, actor, metadata)
     return directory
 
 
@@ -169,7 +158,7 @@ def load_policy(directory: str | Path, task_config: TaskConfig | None = None) ->
     for key in ("task", "num_agents", "comm_mode", "obs_dim", "action_dim", "network"):
         if key not in metadata:
             raise PolicyError(f"{meta_path}: missing key {key!r}")
-    if _sha256(actor_path) != metadata.get("actor_sha256"):
+    if file_sha256(actor_path) != metadata.get("actor_sha256"):
         raise PolicyError(f"{actor_path}: SHA-256 differs from policy.json (corrupted or replaced)")
     if task_config is not None:
         env = make_env(task_config, 1, comm_mode=metadata["comm_mode"])

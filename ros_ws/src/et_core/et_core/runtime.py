@@ -50,7 +50,8 @@ LAYOUT_KEYS = (
 """The layout keys of ``policy.json`` the runtime carries (see ``et_core.policy``)."""
 
 
-def _sha256(path: Path) -> str:
+def file_sha256(path: Path) -> str:
+    """Hex SHA-256 of a file (the checksums of policy files)."""
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
@@ -70,7 +71,7 @@ def write_runtime(
     runtime = {
         "format": RUNTIME_FORMAT,
         "version": RUNTIME_VERSION,
-        "weights_sha256": _sha256(weights_path),
+        "weights_sha256": file_sha256(weights_path),
         "layers": len(weights),
         "activation": "relu",
         "output": "tanh",
@@ -78,6 +79,18 @@ def write_runtime(
     }
     (directory / RUNTIME_METADATA).write_text(json.dumps(runtime, indent=2) + "\n")
     return directory
+
+
+def write_runtime_of_actor(directory: str | Path, actor, metadata: dict[str, Any]) -> Path:
+    """:func:`write_runtime` from an ``et_core.networks.Actor`` (its stacked per-agent weights,
+    in float64); needs no torch import here, only the actor's tensors."""
+    body = actor.body
+    return write_runtime(
+        directory,
+        [w.detach().double().cpu().numpy() for w in body.weights],
+        [b.detach().double().cpu().numpy() for b in body.biases],
+        metadata,
+    )
 
 
 class RuntimePolicy:
@@ -142,7 +155,7 @@ def load_runtime(directory: str | Path) -> RuntimePolicy:
     for key in (*LAYOUT_KEYS, "weights_sha256", "layers"):
         if key not in metadata:
             raise PolicyError(f"{meta_path}: missing key {key!r}")
-    if _sha256(weights_path) != metadata["weights_sha256"]:
+    if file_sha256(weights_path) != metadata["weights_sha256"]:
         raise PolicyError(f"{weights_path}: SHA-256 differs from {RUNTIME_METADATA} (corrupted)")
     try:
         with np.load(weights_path, allow_pickle=False) as arrays:
@@ -166,13 +179,7 @@ def export_runtime(directory: str | Path) -> Path:
     from et_core.policy import load_policy  # torch: only for exporting
 
     loaded = load_policy(directory)
-    body = loaded.actor.body
-    return write_runtime(
-        directory,
-        [w.detach().double().numpy() for w in body.weights],
-        [b.detach().double().numpy() for b in body.biases],
-        loaded.metadata,
-    )
+    return write_runtime_of_actor(directory, loaded.actor, loaded.metadata)
 
 
 def main(argv: list[str] | None = None) -> int:

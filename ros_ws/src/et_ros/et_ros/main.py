@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import signal
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable
 
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, ParameterException
@@ -19,7 +19,7 @@ def _interrupt(signum, frame) -> None:
 
 def run_nodes(
     label: str,
-    make_nodes: Callable[[], Sequence[Node]],
+    make_nodes: Callable[[], Iterable[Node]],
     args: list[str] | None = None,
     on_exit: Callable[[Node], None] | None = None,
 ) -> None:

@@ -9,24 +9,6 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 
 
-def declare(
-    node: Node,
-    name: str,
-    default: Any,
-    description: str,
-    *,
-    low: float | None = None,
-    high: float | None = None,
-    read_only: bool = True,
-) -> Any:
-    """Declare ``name`` with its descriptor and return its value. ``low``/``high`` bound a
-    number (rclpy then refuses an out-of-range value)."""
-    descriptor = ParameterDescriptor(description=description, read_only=read_only)
-    if low is not None or high is not None:
-        _add_range(descriptor, default, low, high)
-    return node.declare_parameter(name, default, descriptor).value
-
-
 def described(node: Node, table: dict[str, tuple]):
     """``declare(name, default)`` with the descriptor of ``table[name]`` =
     ``(description[, low, high])``: a node keeps its calls ``p(name, default).value`` and its

@@ -46,7 +46,8 @@ def message_class(type_name: str):
     return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
-# Every parameter, described (et_ros.params): read once at start-up, so all are read-only.
+# Every parameter, described (et_ros.params): read once at start-up, so all are read-only;
+# rclpy refuses a value outside a (low, high) range at declaration, so no bound is rechecked.
 PARAMETERS = {
     "output": ("the MCAP file to write",),
     "topic_prefixes": ("record every topic whose name starts with one of these",),
@@ -68,8 +69,6 @@ class RecorderNode(Node):
         )
         # Close a chunk this often: a SIGKILL loses at most this much (et_server recover).
         flush_period_s = float(p("flush_period_s", 0.5).value)
-        if not flush_period_s > 0:
-            raise ValueError(f"flush_period_s must be > 0 s, got {flush_period_s}")
         self.recorder = McapRecorder(self.output)
         self.wall = Clock(clock_type=ClockType.SYSTEM_TIME)
         self.subscriptions_by_topic = {}

@@ -107,8 +107,10 @@ class ObservationServer:
         """``(body, reason)`` of the latest rejected pose."""
         self.answered: set[tuple[int, int]] = set()
         self.requests_per_step = requests_per_step
-        self._step_requests: dict[int, int] = {}
+        self._step_rejections: dict[int, int] = {}
         self._budget_step: int | None = None
+        self.rejected_requests = [0] * self.num_agents
+        """Per endpoint (agent service): every rejected request."""
         self.rate_limited = [0] * self.num_agents
         """Per endpoint: rejected requests beyond the per-step budget (answered, not published)."""
 
@@ -218,16 +220,18 @@ class ObservationServer:
             0,
         )
 
-    def admit_rejection(self, endpoint: int) -> bool:
-        """A request on ``endpoint``'s service was rejected: True while the endpoint has had at
-        most ``requests_per_step`` rejections this snapshot step (log it as an event), False
-        beyond (counted only). Valid requests are always served, so a flood of bad requests on
-        one service neither starves its agent nor floods the events, the log or the recording."""
+    def count_rejection(self, endpoint: int) -> bool:
+        """Count a request rejected on ``endpoint``'s service; True while the endpoint has had
+        at most ``requests_per_step`` rejections this snapshot step (publish it as an event),
+        False beyond (counted as rate limited only). Valid requests are always served, so a
+        flood of bad requests on one service neither starves its agent nor floods the events,
+        the log or the recording."""
+        self.rejected_requests[endpoint] += 1
         step = None if self.snapshot is None else self.snapshot.step
         if step != self._budget_step:
-            self._budget_step, self._step_requests = step, {}
-        used = self._step_requests.get(endpoint, 0) + 1
-        self._step_requests[endpoint] = used
+            self._budget_step, self._step_rejections = step, {}
+        used = self._step_rejections.get(endpoint, 0) + 1
+        self._step_rejections[endpoint] = used
         if used > self.requests_per_step:
             self.rate_limited[endpoint] += 1
             return False

@@ -46,7 +46,8 @@ def stamp_seconds(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-# Every parameter, described (et_ros.params): read once at start-up, so all are read-only.
+# Every parameter, described (et_ros.params): read once at start-up, so all are read-only;
+# rclpy refuses a value outside a (low, high) range at declaration, so no bound is rechecked.
 PARAMETERS = {
     "task": ("task name or task YAML path",),
     "mocap_prefix": ("mocap topics are <mocap_prefix>/<body>/<pose_suffix>",),
@@ -135,8 +136,6 @@ class ServerNode(Node):
         # drop some of them at random, so the finite-difference velocity would span a different
         # interval from run to run.
         depth = int(p("pose_queue_depth", 100).value)
-        if depth < 1:
-            raise ValueError(f"pose_queue_depth must be >= 1 sample, got {depth}")
         # best_effort matches any publisher; reliable (only against a reliable publisher, e.g.
         # the simulator with pose_reliability:=reliable) loses no sample, so a lockstep run is
         # the offline episode exactly: a best-effort reader may drop samples under CPU load.
@@ -194,7 +193,6 @@ class ServerNode(Node):
         self.pending_since = 0.0
         self.create_timer(0.01, self.try_freeze, clock=self.steady)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.rejected_requests = [0] * n
         self.reported_rejections: dict[str, int] = {}
         self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
         # Re-send the current broadcast to agents that have not asked for this step yet: a
@@ -327,7 +325,7 @@ class ServerNode(Node):
             status.values.append(KeyValue(key="track restarts", value=str(track.reseeds)))
             array.status.append(status)
         for index, name in enumerate(self.robot_names):
-            rejected, limited = self.rejected_requests[index], self.logic.rate_limited[index]
+            rejected, limited = self.logic.rejected_requests[index], self.logic.rate_limited[index]
             array.status.append(
                 DiagnosticStatus(
                     level=DiagnosticStatus.OK,
@@ -442,13 +440,13 @@ class ServerNode(Node):
         if not answer.accepted:
             # Counted always, logged once a second per endpoint (a flood cannot flood the log),
             # published as an event only within the endpoint's per-step budget.
-            self.rejected_requests[endpoint] += 1
+            publish_event = self.logic.count_rejection(endpoint)
             if self.logic.log_due((f"agent {endpoint}", "request"), self.steady_s()):
                 self.get_logger().warning(
                     f"request on agent {endpoint}'s service rejected "
-                    f"({self.rejected_requests[endpoint]} so far): {answer.error}"
+                    f"({self.logic.rejected_requests[endpoint]} so far): {answer.error}"
                 )
-            if not self.logic.admit_rejection(endpoint):
+            if not publish_event:
                 return response
         event = CommEvent(
             episode=self.logic.episode,

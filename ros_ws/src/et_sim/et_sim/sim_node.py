@@ -67,7 +67,8 @@ class Team:
         return live <= set(self.acks)
 
 
-# Every parameter, described (et_ros.params): read once at start-up, so all are read-only.
+# Every parameter, described (et_ros.params): read once at start-up, so all are read-only;
+# rclpy refuses a value outside a (low, high) range at declaration, so no bound is rechecked.
 PARAMETERS = {
     "task": ("task name or task YAML path (pushing)",),
     "mode": ("lockstep (wait for every agent each step) or realtime",),
@@ -142,8 +143,6 @@ class SimNode(Node):
         )
         if len(robot_names) != n:
             raise ValueError(f"robot_names has {len(robot_names)} names, the task has {n}")
-        if num_teams < 1:
-            raise ValueError(f"parameter teams must be >= 1, got {num_teams}")
         choices = {"config": None, "enabled": True, "disabled": False}
         if failure not in choices:
             raise ValueError(f"parameter failure must be one of {list(choices)}, got {failure!r}")
