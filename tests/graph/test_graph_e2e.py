@@ -560,3 +560,24 @@ def test_a_crashed_server_is_restarted_and_resumes_with_its_ledger(graph):
     assert all(code == 0 for code in codes.values()), codes
     recording = read_recording(graph.options.record)
     assert recording["tick_steps"][-1] == (0, 150)
+
+
+def test_a_crashed_recorder_is_not_restarted_over_its_file(graph):
+    """Only servers and agents are restarted: a new recorder would reopen (and wipe) the file
+    the killed one wrote; the episode goes on, and what was flushed is recoverable."""
+    from et_server.recording import recover
+
+    graph.wait_ready()
+    killed = []
+
+    def crash(step: int) -> None:
+        if step >= 30 and not killed:
+            killed.append(step)
+            graph.kill("recorder", expected=False)
+
+    report = graph.run_episode(0, SEED, on_step=crash)
+    assert killed and report.restarts == [] and report.lost_agents == []
+    assert graph.processes["recorder"].poll() is not None  # still down: not restarted
+    graph.stop()
+    recovered = recover(graph.options.record, graph.options.record + ".recovered.mcap")
+    assert recovered.messages > 0 and not recovered.complete

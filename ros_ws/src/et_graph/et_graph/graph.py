@@ -21,6 +21,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from et_core.names import agent_node_name
+
 REQUEST_BUDGET_S = {"lockstep": 1.0, "realtime": 0.05}
 """How long an agent waits for its field answers, by mode: a decision must fit the 0.25 s period
 in real time; in lockstep the simulator waits for the agents anyway."""
@@ -78,14 +80,14 @@ class GraphOptions:
     record: str | None = None
     log_dir: str = "runs/graph/logs"
     lockstep_timeout_s: float = 5.0
+    """Lockstep: an agent silent this long (wall) is declared lost; well above the 1 s answer
+    budget, so that only a dead agent, not a loaded machine, loses its robot."""
     agent_env_script: str | None = None
     """Run the agents in the environment this script sets up (scripts/robot_env.sh: the Python
     3.12 robot profile, no torch) instead of this process's; the rest of the graph here."""
     max_restarts: int = 2
     """A server or agent process that dies is restarted up to this many times per run; then
     the run stops (every robot gets a zero command)."""
-    """Lockstep: an agent silent this long (wall) is declared lost; well above the 1 s answer
-    budget, so that only a dead agent, not a loaded machine, loses its robot."""
     failure: str = "config"
     teams: int = 1
     """Teams of N robots, each with its own payload and server, side by side in one world."""
@@ -135,14 +137,17 @@ class Graph:
         unless robot mode widens it)."""
         log_dir = Path(self.options.log_dir)
         log_dir.mkdir(parents=True, exist_ok=True)
-        log = log_dir / f"{name}.log"
-        self.logs[name] = log
+        self.logs[name] = log_dir / f"{name}.log"
         self.commands[name] = command
         self.envs[name] = env or self.env
+        self._spawn(name, log_mode="w")
+
+    def _spawn(self, name: str, log_mode: str) -> None:
+        """(Re)start process ``name`` from its recorded command and environment."""
         self.processes[name] = subprocess.Popen(
-            command,
+            self.commands[name],
             env=self.envs[name],
-            stdout=log.open("w"),
+            stdout=self.logs[name].open(log_mode),
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
             start_new_session=True,
@@ -260,7 +265,7 @@ class Graph:
                         "-p",
                         "use_sim_time:=true",
                         "-r",
-                        f"__node:=et_agent_{robot}",
+                        f"__node:={agent_node_name(robot)}",
                         *ns_args,
                     ],
                     env=agent_env,
@@ -491,8 +496,12 @@ class Graph:
 
     def _restart_dead(self, restarts: list[str], when: str) -> None:
         """Restart every server or agent process that died (up to ``max_restarts`` each),
-        noting it in ``restarts``; a dead simulator, or one restart too many, ends the run."""
+        noting it in ``restarts``; a dead simulator, or one restart too many, ends the run.
+        Other processes (the recorder) are not restarted: a new recorder would overwrite its
+        file; a killed one is mended with ``et_server.recover``."""
         for name, code in self.failed_processes().items():
+            if not name.startswith(("sim", "server", "agent")):
+                continue
             count = self.restart_counts.get(name, 0)
             if name.startswith("sim") or count >= self.options.max_restarts:
                 raise RuntimeError(
@@ -504,15 +513,7 @@ class Graph:
             note = f"{name} died (exit code {code}) at {when}: restarted ({count + 1})"
             print(f"run_graph: {note}", file=sys.stderr)
             restarts.append(note)
-            log = self.logs[name]
-            self.processes[name] = subprocess.Popen(
-                self.commands[name],
-                env=self.envs[name],
-                stdout=log.open("a"),
-                stderr=subprocess.STDOUT,
-                stdin=subprocess.DEVNULL,
-                start_new_session=True,
-            )
+            self._spawn(name, log_mode="a")
 
     def set_goal(self, x_m: float, y_m: float) -> None:
         """Move the goal for the following episodes (simulator and every team's server)."""
