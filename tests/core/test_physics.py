@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import torch
 from et_core.config import load_task_config
 from et_core.envs import make_env
@@ -117,9 +119,12 @@ def test_failed_robot_stops_and_stays_an_obstacle(pushing):
     assert result.obs[0, 0, 8 + 6].item() == 0.0  # its own u_v field reads 0
     # Driving robot 2 into it from above: robot 1 brakes, holds its place and pushes back (the
     # soft 20 N/m robot-robot spring gives 2 N at 0.1 m overlap, well under the 8 N brake).
-    env_2 = make_env(pushing, 1, comm_mode="none")
+    env_2 = make_env(
+        dataclasses.replace(pushing, failure=dataclasses.replace(pushing.failure, time_s=0.0)),
+        1,
+        comm_mode="none",
+    )
     env_2.reset([0])
-    env_2.failure_step = 0
     start = env_2.robot_position[0, 0].clone()
     env_2.robot_position[0, 1] = start + torch.tensor([0.0, 0.25])
     env_2.robot_yaw[0, 1] = -torch.pi / 2

@@ -19,6 +19,9 @@ import yaml
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 TASK_NAMES = ("transport", "pushing")
+SHIPPED_CONFIGS = ("transport", "pushing", "pushing-dr")
+"""Config names ``load_task_config`` finds in ``CONFIG_DIR``: a task's paper setting under the
+task's name, and variants (``pushing-dr``: domain randomization) whose YAML names the task."""
 COMM_MODES = ("event", "high", "low", "none")
 
 
@@ -321,6 +324,102 @@ class MocapConfig:
         _require(self.reseed_after >= 2, f"{key}.reseed_after", "must be >= 2 samples")
 
 
+def _range(value: tuple[float, ...], key: str, *, lowest: float | None = None) -> None:
+    """``value`` is ``[low, high]`` with finite ``low <= high`` (and ``low >= lowest``)."""
+    _require(len(value) == 2, key, f"must be [low, high], got {list(value)!r}")
+    low, high = value
+    _require(
+        math.isfinite(low) and math.isfinite(high), key, f"must be finite, got {list(value)!r}"
+    )
+    _require(low <= high, key, f"low must not exceed high, got {list(value)!r}")
+    if lowest is not None:
+        _require(low >= lowest, key, f"low must be >= {lowest}, got {list(value)!r}")
+
+
+@dataclass(frozen=True)
+class RandomizationConfig:
+    """Domain randomization of the pushing task (issue 9), drawn once per episode from the
+    episode's seed (:mod:`et_core.randomization`), so an episode is the same whatever the batch.
+    Every default is "off": the paper's setting. ``configs/pushing-dr.yaml`` turns them on; the
+    ranges are justified in ``docs/tasks.md``."""
+
+    failure_probabilities: tuple[float, ...] = ()
+    """Probability that each robot is the one that fails (robot 0 first), then that none fails:
+    N + 1 entries summing to 1. Empty: the ``failure`` section decides (always its robot)."""
+    failure_time_range_s: tuple[float, ...] = ()
+    """``[earliest, latest]`` failure time [s], uniform. Empty: ``failure.time_s``."""
+    goal_offset_m: tuple[float, float] = (0.0, 0.0)
+    """Half widths (x, y) of the box around ``episode.goal_m`` the goal is drawn from [m]."""
+    payload_mass_scale: tuple[float, float] = (1.0, 1.0)
+    """``[low, high]`` factor on the payload's mass and inertia (a denser payload), uniform."""
+    payload_friction_scale: tuple[float, float] = (1.0, 1.0)
+    """``[low, high]`` factor on both floor friction coefficients of the payload, uniform."""
+    drive_force_scale: tuple[float, float] = (1.0, 1.0)
+    """``[low, high]`` factor on each robot's wheel force and torque limits, drawn per robot."""
+    robot_position_jitter_m: float = 0.0
+    """Each robot starts uniformly within +-this of its configured x and y [m]."""
+    robot_yaw_jitter_rad: float = 0.0
+    """Each robot's initial heading is uniformly within +-this of its configured yaw [rad]."""
+    pose_noise_m: float = 0.0
+    """Standard deviation of Gaussian noise on every measured position (payload and robots),
+    drawn each control step [m]. The velocities the agents see are the finite differences a
+    mocap estimator would add: the true velocity plus (noise_t - noise_t-1) / control period."""
+    pose_noise_rad: float = 0.0
+    """Standard deviation of Gaussian noise on every measured yaw, each control step [rad]."""
+    pose_latency_steps: tuple[int, int] = (0, 0)
+    """``[min, max]`` age of what the agents measure, in control steps (an integer drawn per
+    episode, uniform): poses and velocities are those of that many steps earlier. The inputs a
+    robot applied are its own and never late."""
+    answer_loss_probability: float = 0.0
+    """Probability that one received field is lost (the agent then holds -1 for it), for each
+    field, sender, receiver and step independently; the request is still charged."""
+
+    def validate(self, key: str, num_robots: int) -> None:
+        probs = self.failure_probabilities
+        if probs:
+            _require(
+                len(probs) == num_robots + 1,
+                f"{key}.failure_probabilities",
+                f"needs {num_robots + 1} entries (one per robot, then 'none'), got {len(probs)}",
+            )
+            _require(
+                all(math.isfinite(p) and p >= 0 for p in probs) and abs(sum(probs) - 1) < 1e-6,
+                f"{key}.failure_probabilities",
+                f"must be probabilities >= 0 summing to 1, got {list(probs)!r}",
+            )
+        if self.failure_time_range_s:
+            _range(self.failure_time_range_s, f"{key}.failure_time_range_s", lowest=0.0)
+        _require(
+            all(math.isfinite(v) and v >= 0 for v in self.goal_offset_m),
+            f"{key}.goal_offset_m",
+            f"must be two finite half widths >= 0, got {list(self.goal_offset_m)!r}",
+        )
+        for name in ("payload_mass_scale", "drive_force_scale"):
+            _range(getattr(self, name), f"{key}.{name}", lowest=1e-3)
+        _range(self.payload_friction_scale, f"{key}.payload_friction_scale", lowest=0.0)
+        for name in ("robot_position_jitter_m", "robot_yaw_jitter_rad"):
+            _non_negative(getattr(self, name), f"{key}.{name}")
+        for name in ("pose_noise_m", "pose_noise_rad"):
+            _non_negative(getattr(self, name), f"{key}.{name}")
+        _range(self.pose_latency_steps, f"{key}.pose_latency_steps", lowest=0)
+        _require(
+            self.pose_latency_steps[1] <= 8,
+            f"{key}.pose_latency_steps",
+            f"at most 8 steps (2 s at 4 Hz), got {list(self.pose_latency_steps)!r}",
+        )
+        p = self.answer_loss_probability
+        _require(
+            isinstance(p, float) and 0.0 <= p < 1.0,
+            f"{key}.answer_loss_probability",
+            f"must be in [0, 1), got {p!r}",
+        )
+
+    @property
+    def measurement_randomized(self) -> bool:
+        """Whether the agents' measurements differ from the true state (noise, latency)."""
+        return bool(self.pose_noise_m or self.pose_noise_rad or self.pose_latency_steps[1])
+
+
 @dataclass(frozen=True)
 class PushingConfig:
     """Cooperative pushing with actuator failure (paper V-B, Table II)."""
@@ -340,6 +439,8 @@ class PushingConfig:
     """Gravitational acceleration [m/s^2]."""
     mocap: MocapConfig = MocapConfig()
     """Mocap pose plausibility in the graph."""
+    randomization: RandomizationConfig = RandomizationConfig()
+    """Domain randomization (all off by default: the paper's setting)."""
 
     @property
     def num_agents(self) -> int:
@@ -353,6 +454,7 @@ class PushingConfig:
         self.robots.validate("robots")
         self.contacts.validate("contacts")
         self.failure.validate("failure", self.robots.count)
+        self.randomization.validate("randomization", self.robots.count)
         self.episode.validate("episode")
         self.comm.validate("comm")
         _positive(self.success_radius_m, "success_radius_m")
@@ -446,18 +548,14 @@ def load_task_config(
     before validation, so a test can shrink the real config without copying it.
     """
     path = Path(name_or_path)
-    if str(name_or_path) in TASK_NAMES:
+    if str(name_or_path) in SHIPPED_CONFIGS:
         path = CONFIG_DIR / f"{name_or_path}.yaml"
     if not path.is_file():
         raise ConfigError(
-            f"unknown task {str(name_or_path)!r}: neither a task name "
-            f"({', '.join(sorted(TASK_NAMES))}) nor a YAML file"
+            f"unknown task {str(name_or_path)!r}: neither a shipped config "
+            f"({', '.join(SHIPPED_CONFIGS)}) nor a YAML file"
         )
-    with path.open() as stream:
-        try:
-            data = yaml.safe_load(stream)
-        except yaml.YAMLError as error:
-            raise ConfigError(f"{path}: not valid YAML: {error}") from error
+    data = _read_yaml(path)
     if overrides:
         try:  # complete the sections the YAML leaves to their defaults, so overrides reach them
             data = config_to_dict(config_from_dict(data))
@@ -468,6 +566,37 @@ def load_task_config(
         return config_from_dict(data)
     except ConfigError as error:
         raise ConfigError(f"{path.name}: {error}") from None
+
+
+def _read_yaml(path: Path, seen: tuple[Path, ...] = ()) -> Any:
+    """The YAML at ``path``; a mapping with ``extends: <shipped config>`` is that config with
+    this file's sections merged over it key by key (a variant names only what it changes)."""
+    with path.open() as stream:
+        try:
+            data = yaml.safe_load(stream)
+        except yaml.YAMLError as error:
+            raise ConfigError(f"{path}: not valid YAML: {error}") from error
+    if not isinstance(data, Mapping) or "extends" not in data:
+        return data
+    base_name = data["extends"]
+    _require(
+        base_name in SHIPPED_CONFIGS,
+        f"{path.name}: extends",
+        f"must name a shipped config ({', '.join(SHIPPED_CONFIGS)}), got {base_name!r}",
+    )
+    base_path = CONFIG_DIR / f"{base_name}.yaml"
+    _require(base_path not in seen, f"{path.name}: extends", f"cycle through {base_name!r}")
+    merged = _read_yaml(base_path, (*seen, path))
+
+    def merge(into: dict, update: Mapping) -> dict:
+        for key, value in update.items():
+            if isinstance(value, Mapping) and isinstance(into.get(key), dict):
+                merge(into[key], value)
+            else:
+                into[key] = value
+        return into
+
+    return merge(dict(merged), {k: v for k, v in data.items() if k != "extends"})
 
 
 def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
@@ -502,10 +631,12 @@ def config_to_dict(config: TaskConfig) -> dict[str, Any]:
 __all__ = [
     "COMM_MODES",
     "CONFIG_DIR",
+    "SHIPPED_CONFIGS",
     "TASK_NAMES",
     "CommConfig",
     "ConfigError",
     "PushingConfig",
+    "RandomizationConfig",
     "TaskConfig",
     "TransportConfig",
     "apply_overrides",

@@ -8,12 +8,13 @@ the broadcast b and every agent's fields by running the batched env's own code a
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 
-from et_core.config import PushingConfig
+from et_core.config import PushingConfig, RandomizationConfig
 from et_core.envs.pushing import PushingEnv, PushingState
 from et_core.layout import FieldLayout, assemble_observation  # noqa: F401 - re-exported
 
@@ -46,7 +47,9 @@ class SnapshotBuilder:
     """Broadcast b and agent fields from a :class:`WorldEstimate`, by the batched env's code."""
 
     def __init__(self, config: PushingConfig) -> None:
-        self._env = PushingEnv(config, 1, comm_mode="none", dtype=torch.float64)
+        # The world estimate is already measured: no simulated noise, latency or loss on top.
+        nominal = dataclasses.replace(config, randomization=RandomizationConfig())
+        self._env = PushingEnv(nominal, 1, comm_mode="none", dtype=torch.float64)
         self._env.reset([0])
         self.layout: FieldLayout = self._env.field_layout
         self.broadcast_labels = self._env.broadcast_labels
@@ -55,7 +58,7 @@ class SnapshotBuilder:
 
     def set_goal(self, x_m: float, y_m: float) -> None:
         """Use goal (x, y) [m] instead of the task's in the broadcast's x*^B."""
-        self._env._goal_world = torch.tensor([x_m, y_m], dtype=torch.float64)
+        self._env.set_goal(x_m, y_m)
         self.goal_m = (float(x_m), float(y_m))
 
     def build(self, world: WorldEstimate) -> tuple[np.ndarray, np.ndarray]:

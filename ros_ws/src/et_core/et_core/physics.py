@@ -19,10 +19,10 @@ def integrate_payload(
     force: torch.Tensor,
     torque: torch.Tensor,
     *,
-    mass: float,
-    inertia: float,
-    friction_coefficient: float,
-    rotational_friction: float,
+    mass: float | torch.Tensor,
+    inertia: float | torch.Tensor,
+    friction_coefficient: float | torch.Tensor,
+    rotational_friction: float | torch.Tensor,
     gravity: float,
     dt: float,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -39,12 +39,20 @@ def integrate_payload(
     -c * omega, integrated exactly for a torque held constant over the step:
     omega' = omega_inf + (omega - omega_inf) exp(-c dt / I) with omega_inf = torque / c,
     which is stable for any c dt / I (explicit Euler would need c dt / I < 2).
+
+    The coefficients are floats, or per-episode tensors (domain randomization): ``mass`` and
+    ``friction_coefficient`` ``(B, 1)``, ``inertia`` and ``rotational_friction`` ``(B,)``; a
+    tensor ``rotational_friction`` must be > 0 everywhere.
     """
     v_pred = velocity + force * (dt / mass)
     speed = torch.linalg.vector_norm(v_pred, dim=-1, keepdim=True)
     slowed = torch.clamp(speed - friction_coefficient * gravity * dt, min=0.0)
     velocity = v_pred * (slowed / torch.clamp(speed, min=1e-12))
-    if rotational_friction > 0:
+    if isinstance(rotational_friction, torch.Tensor):
+        decay = torch.exp(-rotational_friction * dt / inertia)
+        steady = torque / rotational_friction
+        yaw_rate = steady + (yaw_rate - steady) * decay
+    elif rotational_friction > 0:
         decay = math.exp(-rotational_friction * dt / inertia)
         steady = torque / rotational_friction
         yaw_rate = steady + (yaw_rate - steady) * decay
@@ -115,8 +123,8 @@ def robot_drive(
     *,
     mass: float,
     inertia: float,
-    force_limit: float,
-    torque_limit: float,
+    force_limit: float | torch.Tensor,
+    torque_limit: float | torch.Tensor,
     dt: float,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Wheel force and torque of unicycle robots tracking ``u = [u_v, u_omega]``.
@@ -130,7 +138,8 @@ def robot_drive(
     Args:
         yaw: ``(..., N)`` [rad]; velocity: ``(..., N, 2)`` world frame [m/s];
         yaw_rate: ``(..., N)`` [rad/s]; contact: ``(..., N, 2)`` contact force on each robot,
-        world frame [N]; u: ``(..., N, 2)`` applied input [m/s, rad/s].
+        world frame [N]; u: ``(..., N, 2)`` applied input [m/s, rad/s];
+        force_limit, torque_limit: floats or ``(..., N)`` per-robot tensors.
 
     Returns:
         ``(force (..., N, 2) world frame [N], torque (..., N) [N m])``, the wheels' share only

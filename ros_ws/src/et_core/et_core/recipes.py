@@ -60,6 +60,11 @@ _TRANSPORT = [
     "--threads", "1",
 ]  # fmt: skip
 
+# Pushing with domain randomization (issue 9, config pushing-dr): the fixed-schedule recipe
+# (64 parallel episodes, replay ratio 16, at most 30 minutes of one core); the event policy also
+# learns its request cost exactly (``--exact-request-cost``, docs/experiments.md).
+_PUSHING_DR = [*_PUSHING_FIXED, "--max-wall-s", "1800"]
+
 RECIPES: dict[str, list[str]] = {
     f"{task}-{mode}": ["--task", task, "--comm-mode", mode, *flags]
     for task, modes, flags in (
@@ -68,7 +73,11 @@ RECIPES: dict[str, list[str]] = {
         ("pushing", ("low", "none"), _PUSHING_FIXED),
     )
     for mode in modes
-}
+} | {
+    "pushing-event-dr": ["--task", "pushing-dr", "--comm-mode", "event", *_PUSHING_DR,
+                         "--exact-request-cost"],
+    "pushing-high-dr": ["--task", "pushing-dr", "--comm-mode", "high", *_PUSHING_DR],
+}  # fmt: skip
 """Policy name -> ``et_core.train`` flags (the shipped policies' names)."""
 
 

@@ -98,11 +98,20 @@ class TrainConfig:
     """Learning hyper-parameters."""
 
 
+_TASK_DEFAULTS: dict[str, dict[str, Any]] = {
+    "pushing": {"batch_size": 4096, "buffer_size": 2_000_000},
+    "transport": {"batch_size": 256, "buffer_size": 1_000_000},
+}
+
+
 def task_defaults(task: str) -> dict[str, Any]:
-    """The paper's per-task batch and buffer sizes (Tables I-II)."""
-    if task == "pushing":
-        return {"batch_size": 4096, "buffer_size": 2_000_000}
-    return {"batch_size": 256, "buffer_size": 1_000_000}
+    """The paper's per-task batch and buffer sizes (Tables I-II) of task ``task`` (a config's
+    ``task`` key: every variant of a task shares them)."""
+    if task not in _TASK_DEFAULTS:
+        raise ValueError(
+            f"no trainer defaults for task {task!r}; known: {', '.join(_TASK_DEFAULTS)}"
+        )
+    return dict(_TASK_DEFAULTS[task])
 
 
 def _git_commit() -> str:
@@ -510,9 +519,7 @@ def _field_docs(cls: type) -> dict[str, str]:
 
 
 def build_config(args: argparse.Namespace) -> TrainConfig:
-    maddpg_kwargs = task_defaults(
-        Path(args.task).stem if args.task.endswith(".yaml") else args.task
-    )
+    maddpg_kwargs = task_defaults(load_task_config(args.task).task)
     for name in MADDPG_CLI_FLAGS:
         value = getattr(args, name)
         if value is not None:

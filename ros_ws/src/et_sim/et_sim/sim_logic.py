@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from et_core.config import PushingConfig
+from et_core.randomization import NO_FAILURE, draw_episode
 
 from et_sim.world import PushingWorld
 
@@ -44,9 +45,13 @@ class PushingSimulation:
         self.period = config.timing.control_period_s
         self.substeps = config.timing.substeps
         self.dt = config.timing.dynamics_dt_s
-        failure = config.failure
-        enabled = failure.enabled if failure_enabled is None else failure_enabled
-        self.failure_step = math.ceil(failure.time_s / self.period - 1e-9) if enabled else None
+        self.failure_enabled = (
+            config.failure.enabled if failure_enabled is None else failure_enabled
+        )
+        """False: no robot ever fails (the node's ``failure:=disabled``)."""
+        self.draw = draw_episode(config, 0)
+        """The episode's hidden parameters (which robot fails, when; its physics), drawn from
+        its seed as the batched simulator draws them."""
         self.active = False
         self.episode = 0
         self.seed = 0
@@ -58,8 +63,16 @@ class PushingSimulation:
         self._before = self._after = None
 
     # ---- episodes -------------------------------------------------------------------------
+    @property
+    def failure_step(self) -> int | None:
+        """First control step of this episode's failure (None: no robot fails)."""
+        if not self.failure_enabled or self.draw.failed_robot == NO_FAILURE:
+            return None
+        return self.draw.failure_step
+
     def reset(self, seed: int, episode: int, start_s: float) -> None:
         self.world.reset(seed)
+        self.draw = self.world.draw
         self.seed, self.episode, self.start_s = seed, episode, start_s
         self.step = self.substep = 0
         self.performance = 0.0
@@ -99,7 +112,7 @@ class PushingSimulation:
         u[:, 0] = np.clip(u[:, 0], -robots.max_speed_mps, robots.max_speed_mps)
         u[:, 1] = np.clip(u[:, 1], -robots.max_turn_rate_radps, robots.max_turn_rate_radps)
         if self.failure_step is not None and self.step >= self.failure_step:
-            u[self.config.failure.robot] = 0.0
+            u[self.draw.failed_robot] = 0.0
         for agent in self.lost:
             u[agent] = 0.0
         return u

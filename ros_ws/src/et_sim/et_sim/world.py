@@ -10,6 +10,11 @@ Contacts: ``"spring"`` (default) uses the paper's penalty springs computed by
 :mod:`et_core.physics` and applied as forces, so this world integrates the same model as
 :class:`et_core.envs.pushing.PushingEnv`; ``"rigid"`` uses pymunk's own collision shapes instead.
 Robots track their command with bounded wheel forces exactly as in the batched simulator.
+
+With the config's domain randomization, each episode's robot starts, payload mass and
+friction and drive limits are drawn from its seed by :func:`et_core.randomization.draw_episode`,
+as in the batched simulator. The goal is not: in the graph it is the operator's (the task's, or
+``SetGoal``), as on real robots.
 """
 
 from __future__ import annotations
@@ -20,9 +25,9 @@ import numpy as np
 import pymunk
 import torch
 from et_core.config import PushingConfig
-from et_core.envs.base import episode_generator
 from et_core.observation import WorldEstimate
 from et_core.physics import circle_circle_forces, circle_square_contact, robot_drive
+from et_core.randomization import draw_episode, episode_generator
 
 CONTACT_MODELS = ("spring", "rigid")
 
@@ -59,6 +64,8 @@ class PushingWorld:
         self.applied_input = np.zeros((config.robots.count, 2))
         self.goal_m: tuple[float, float] = tuple(config.episode.goal_m)
         """The payload's goal [m]; the task's unless set otherwise."""
+        self.draw = draw_episode(config, 0)
+        """This episode's hidden parameters (robot starts, physics scales, failure)."""
 
     # ---- construction ---------------------------------------------------------------------
     def reset(self, seed: int) -> None:
@@ -67,12 +74,19 @@ class PushingWorld:
         yaw = episode_generator(seed, stream=2).uniform(
             -cfg.episode.initial_yaw_half_range_rad, cfg.episode.initial_yaw_half_range_rad
         )
+        self.draw = draw = draw_episode(cfg, seed)
+        mass = cfg.payload.mass_kg * draw.payload_mass_scale
+        self._inertia = cfg.payload.inertia_kgm2 * draw.payload_mass_scale
+        self._rotational_friction = (
+            cfg.payload.rotational_friction_nms * draw.payload_friction_scale
+        )
+        self._drive_scale = np.array(draw.drive_force_scale)
         self.space = pymunk.Space()
         self.space.iterations = 20
         # pymunk's default slop (0.1) is in screen units; here units are metres.
         self.space.collision_slop = 0.001
         payload = cfg.payload
-        self.payload = pymunk.Body(payload.mass_kg, payload.inertia_kgm2)
+        self.payload = pymunk.Body(mass, self._inertia)
         self.payload.position = tuple(cfg.episode.payload_position_m)
         self.payload.angle = float(yaw)
         self.payload.velocity_func = self._payload_velocity
@@ -83,10 +97,12 @@ class PushingWorld:
             self.payload, [(-half, -half), (half, -half), (half, half), (-half, half)]
         )
         self.space.add(self.payload, box)
-        self._add_floor_friction(self.payload, payload.friction_coefficient * payload.mass_kg)
+        self._add_floor_friction(
+            self.payload, payload.friction_coefficient * draw.payload_friction_scale * mass
+        )
         self.robots: list[pymunk.Body] = []
         shapes = [box]
-        for position, heading in zip(cfg.robots.initial_positions_m, cfg.robots.initial_yaws_rad):
+        for position, heading in zip(draw.robot_positions_m, draw.robot_yaws_rad):
             body = pymunk.Body(cfg.robots.mass_kg, cfg.robots.inertia_kgm2)
             body.position, body.angle = tuple(position), float(heading)
             if self.contact_model == "spring":
@@ -115,10 +131,10 @@ class PushingWorld:
             body.torque,
         )  # read first: update_velocity zeroes them
         pymunk.Body.update_velocity(body, gravity, 1.0, dt)
-        c = self.config.payload.rotational_friction_nms
+        c = self._rotational_friction
         if c > 0:
             steady = torque / c
-            decay = math.exp(-c * dt / self.config.payload.inertia_kgm2)
+            decay = math.exp(-c * dt / self._inertia)
             body.angular_velocity = steady + (omega - steady) * decay
 
     # ---- dynamics -------------------------------------------------------------------------
@@ -152,6 +168,13 @@ class PushingWorld:
         )
         return on_robots, payload_force, float(torque.sum())
 
+    def _drive_force_limits(self, nominal: float) -> float | torch.Tensor:
+        """The wheels' limit: the config's float in the paper's setting (bit for bit the
+        batched simulator's), else ``(1, N)`` per robot."""
+        if np.all(self._drive_scale == 1.0):
+            return nominal
+        return torch.from_numpy(self._drive_scale * nominal)[None]
+
     def step(self, u: np.ndarray) -> None:
         """Advance one dynamics step with applied inputs ``u (N, 2)`` = [u_v, u_omega]."""
         robots, dt = self.config.robots, self.dt
@@ -172,8 +195,8 @@ class PushingWorld:
             torch.from_numpy(u)[None],
             mass=robots.mass_kg,
             inertia=robots.inertia_kgm2,
-            force_limit=robots.drive_force_n,
-            torque_limit=robots.drive_torque_nm,
+            force_limit=self._drive_force_limits(robots.drive_force_n),
+            torque_limit=self._drive_force_limits(robots.drive_torque_nm),
             dt=dt,
         )
         for index, body in enumerate(self.robots):

@@ -27,11 +27,9 @@ from et_core.comm import (
 )
 from et_core.config import COMM_MODES, TaskConfig
 from et_core.layout import low_period_steps
+from et_core.randomization import episode_generator
 
-
-def episode_generator(seed: int, stream: int) -> np.random.Generator:
-    """The random source of one episode: depends only on its seed, never on the batch."""
-    return np.random.default_rng([int(seed), stream])
+__all__ = ["StepResult", "TaskEnv", "episode_generator"]
 
 
 @dataclass
@@ -155,7 +153,8 @@ class TaskEnv:
             self.batch_size, self.num_agents, 2, device=self.device, dtype=self.dtype
         )
         self._reset_physics(seeds)
-        self.held_mask = self._mask_for_step(0, None)
+        self.requested_mask = self._mask_for_step(0, None)
+        self.held_mask = self._deliver(self.requested_mask, 0)
         self.episode_performance = torch.zeros(
             self.batch_size, device=self.device, dtype=self.dtype
         )
@@ -175,6 +174,11 @@ class TaskEnv:
             self.low_period_steps,
             self.device,
         )
+
+    def _deliver(self, requested: torch.Tensor, step: int) -> torch.Tensor:
+        """``(B, N, N, L)`` what arrives of the ``requested`` fields at control ``step``;
+        a task that loses answers drops some. Default: everything."""
+        return requested
 
     def split_comm(self, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``c (B, N, N)`` and ``d (B, N, L)`` of an action tensor."""
@@ -216,8 +220,9 @@ class TaskEnv:
         u = self.applied_input(self.clamp_control(actions[..., : self.control_dim]))
         self._advance(u)
         self.last_input = u
-        # The mask used for the observation of the step just taken is what was received.
-        self.episode_comm_cost += step_cost(self.held_mask)
+        # C counts what was requested for the observation of the step just taken (eq. 10),
+        # received or lost on the way.
+        self.episode_comm_cost += step_cost(self.requested_mask)
         self.step_count += 1
         distance = torch.linalg.vector_norm(self.goal() - self.payload_position(), dim=-1)
         self.episode_performance -= distance
@@ -225,7 +230,8 @@ class TaskEnv:
         if self.comm_mode == "event":
             c, d = self.split_comm(actions)
             reward = reward - self.config.comm.penalty_lambda * comm_penalty(c, d).to(self.dtype)
-        self.held_mask = self._mask_for_step(self.step_count, actions)
+        self.requested_mask = self._mask_for_step(self.step_count, actions)
+        self.held_mask = self._deliver(self.requested_mask, self.step_count)
         done = self.step_count >= self.config.timing.episode_steps
         state = self.full_state()
         obs = self.observation_from_state(state, self.held_mask)

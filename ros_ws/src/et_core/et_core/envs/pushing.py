@@ -1,5 +1,10 @@
 """Pushing: three unicycle robots push a square payload; robot 1 fails (paper V-B).
 
+With the config's ``randomization`` section on (issue 9), each episode draws from its seed
+which robot fails and when, the goal, the payload's mass and friction, each robot's drive
+limits and start (:func:`et_core.randomization.draw_episode`), and the agents measure the world
+with noise and latency and lose field answers; all off, it is the paper's setting exactly.
+
 Robots are dynamic discs. Each tracks its command ``u = [u_v, u_omega]`` with a bounded wheel
 force: the wheels supply whatever force makes the forward velocity equal ``u_v`` and the lateral
 velocity zero (no side slip) at the end of the substep, after the contact forces, clamped to
@@ -16,9 +21,9 @@ Broadcast b = [x (2), v (2), theta, omega, x*^B (2, goal relative to the payload
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
+import numpy as np
 import torch
 
 from et_core.config import PushingConfig
@@ -30,6 +35,13 @@ from et_core.physics import (
     circle_square_contact,
     integrate_payload,
     robot_drive,
+)
+from et_core.randomization import (
+    EpisodeDraw,
+    answer_losses,
+    draw_episode,
+    failure_step_of,
+    pose_noise,
 )
 
 
@@ -69,10 +81,19 @@ class PushingEnv(TaskEnv):
         super().__init__(config, batch_size, **kwargs)
         self.config: PushingConfig = config
         failure = config.failure
-        steps_before_failure = math.ceil(failure.time_s / config.timing.control_period_s - 1e-9)
-        self.failure_step = steps_before_failure if failure.enabled else None
-        """First control step whose applied input is zero for the failed robot (None: never)."""
-        self._goal_world = torch.tensor(config.episode.goal_m, device=self.device, dtype=self.dtype)
+        dr = config.randomization
+        fixed_failure = not (dr.failure_probabilities or dr.failure_time_range_s)
+        self.failure_step = (
+            failure_step_of(failure.time_s, config.timing.control_period_s)
+            if failure.enabled and fixed_failure
+            else None
+        )
+        """First control step whose applied input is zero for the failed robot, when every
+        episode shares it (None: no failure, or drawn per episode: see ``draws``)."""
+        self.draws: list[EpisodeDraw] = []
+        """Each episode's hidden parameters (:func:`draw_episode`), set by ``reset``."""
+        self._measuring = dr.measurement_randomized
+        self._loses_answers = dr.answer_loss_probability > 0
         # torch.compile fuses the ~400 small tensor ops of a control period into a few loops
         # (about 2.5x faster at large B on CPU); it costs about a minute of compilation.
         self._advance_fn = (
@@ -94,23 +115,119 @@ class PushingEnv(TaskEnv):
             )
             for seed in seeds
         ]
+        self.draws = [draw_episode(cfg, seed) for seed in seeds]
+        draws = self.draws
         b, n = self.batch_size, self.num_agents
         kw = {"device": self.device, "dtype": self.dtype}
         self.position = torch.tensor(cfg.episode.payload_position_m, **kw).repeat(b, 1)
         self.velocity = torch.zeros(b, 2, **kw)
         self.yaw = torch.tensor(yaws, device=self.device, dtype=torch.float64).to(self.dtype)
         self.yaw_rate = torch.zeros(b, **kw)
-        self.robot_position = torch.tensor(cfg.robots.initial_positions_m, **kw).repeat(b, 1, 1)
+        self.robot_position = torch.tensor([d.robot_positions_m for d in draws], **kw)
         self.robot_velocity = torch.zeros(b, n, 2, **kw)
-        self.robot_yaw = torch.tensor(cfg.robots.initial_yaws_rad, **kw).repeat(b, 1)
+        self.robot_yaw = torch.tensor([d.robot_yaws_rad for d in draws], **kw)
         self.robot_yaw_rate = torch.zeros(b, n, **kw)
+        self._goal_world = torch.tensor([d.goal_m for d in draws], **kw)
+        # Failure: robot index (-1 none) and first step, per episode.
+        self._failed_robot = torch.tensor([d.failed_robot for d in draws], device=self.device)
+        self._failure_steps = torch.tensor([d.failure_step for d in draws], device=self.device)
+        self._robot_index = torch.arange(n, device=self.device)
+        self._set_physical_parameters(draws)
+        if self._measuring:
+            self._latency = torch.tensor([d.latency_steps for d in draws], device=self.device)
+            self._history = [self.physics_state()]
+            self._noise = torch.tensor(np.stack([pose_noise(cfg, s) for s in seeds]), **kw)
+        if self._loses_answers:
+            self._lost = torch.tensor(
+                np.stack([answer_losses(cfg, s, self.num_fields) for s in seeds]),
+                device=self.device,
+            )
+
+    def _set_physical_parameters(self, draws: list[EpisodeDraw]) -> None:
+        """Payload mass/inertia/friction and robot drive limits of each episode: the config's
+        floats when no episode scales them (the paper's setting, bit for bit), else tensors
+        shaped to broadcast in :meth:`_substep`."""
+        cfg = self.config
+        kw = {"device": self.device, "dtype": self.dtype}
+
+        def per_episode(scales: list, nominal: float, shape: tuple[int, ...]):
+            if all(v == 1.0 for v in np.ravel(scales)):
+                return nominal
+            return torch.tensor(scales, **kw).reshape(shape) * nominal
+
+        b, n = self.batch_size, self.num_agents
+        mass = [d.payload_mass_scale for d in draws]
+        friction = [d.payload_friction_scale for d in draws]
+        drive = [d.drive_force_scale for d in draws]
+        self._payload_mass = per_episode(mass, cfg.payload.mass_kg, (b, 1))
+        self._payload_inertia = per_episode(mass, cfg.payload.inertia_kgm2, (b,))
+        self._friction = per_episode(friction, cfg.payload.friction_coefficient, (b, 1))
+        self._rotational_friction = per_episode(friction, cfg.payload.rotational_friction_nms, (b,))
+        self._drive_force = per_episode(drive, cfg.robots.drive_force_n, (b, n))
+        self._drive_torque = per_episode(drive, cfg.robots.drive_torque_nm, (b, n))
 
     def applied_input(self, u: torch.Tensor) -> torch.Tensor:
-        if self.failure_step is None or self.step_count < self.failure_step:
+        failed = (self._robot_index == self._failed_robot[:, None]) & (
+            self.step_count >= self._failure_steps[:, None]
+        )  # (B, N)
+        if not bool(failed.any()):
             return u
-        u = u.clone()
-        u[:, self.config.failure.robot] = 0.0
-        return u
+        return torch.where(failed.unsqueeze(-1), torch.zeros_like(u), u)
+
+    def _deliver(self, requested: torch.Tensor, step: int) -> torch.Tensor:
+        if not self._loses_answers:
+            return requested
+        return requested & ~self._lost[:, min(step, self._lost.shape[1] - 1)]
+
+    def _advance(self, u: torch.Tensor) -> None:
+        self.set_physics_state(self._advance_fn(self.physics_state(), u))
+        if self._measuring:
+            keep = self.config.randomization.pose_latency_steps[1] + 1
+            self._history = [*self._history, self.physics_state()][-keep:]
+
+    def measured_state(self) -> PushingState:
+        """What the agents measure now: the state ``latency`` steps ago (per episode), its
+        poses with this step's noise, its velocities with the noise's finite difference."""
+        if not self._measuring:
+            return self.physics_state()
+        history = self._history
+        ages = torch.clamp(self._latency, max=len(history) - 1)  # (B,)
+        index = len(history) - 1 - ages
+        batch = torch.arange(self.batch_size, device=self.device)
+        delayed = PushingState(*(torch.stack(parts)[index, batch] for parts in zip(*history)))
+        step = min(self.step_count, self._noise.shape[1] - 1)
+        now = self._noise[:, step]  # (B, 1 + N, 3)
+        before = self._noise[:, max(step - 1, 0)]
+        rate = (now - before) / self.config.timing.control_period_s
+        return PushingState(
+            delayed.position + now[:, 0, :2],
+            delayed.velocity + rate[:, 0, :2],
+            delayed.yaw + now[:, 0, 2],
+            delayed.yaw_rate + rate[:, 0, 2],
+            delayed.robot_position + now[:, 1:, :2],
+            delayed.robot_velocity + rate[:, 1:, :2],
+            delayed.robot_yaw + now[:, 1:, 2],
+            delayed.robot_yaw_rate + rate[:, 1:, 2],
+        )
+
+    def full_state(self) -> torch.Tensor:
+        if not self._measuring:
+            return super().full_state()
+        measured = self.measured_state()
+        time_fraction = torch.full(
+            (self.batch_size, 1),
+            self.step_count / self.config.timing.episode_steps,
+            device=self.device,
+            dtype=self.dtype,
+        )
+        return torch.cat(
+            [self.broadcast(measured), self.agent_fields(measured).flatten(1), time_fraction],
+            dim=1,
+        )
+
+    def failed_robots(self) -> torch.Tensor:
+        """``(B,)`` the robot that fails in each episode (-1: none)."""
+        return self._failed_robot
 
     def physics_state(self) -> PushingState:
         """The integrated state, as one tuple of tensors."""
@@ -136,9 +253,6 @@ class PushingEnv(TaskEnv):
             self.robot_yaw,
             self.robot_yaw_rate,
         ) = state
-
-    def _advance(self, u: torch.Tensor) -> None:
-        self.set_physics_state(self._advance_fn(self.physics_state(), u))
 
     def _advance_pure(self, state: PushingState, u: torch.Tensor) -> PushingState:
         """One control period (``substeps`` integration steps) as a pure function of tensors,
@@ -187,8 +301,8 @@ class PushingEnv(TaskEnv):
             u,
             mass=robots.mass_kg,
             inertia=robots.inertia_kgm2,
-            force_limit=robots.drive_force_n,
-            torque_limit=robots.drive_torque_nm,
+            force_limit=self._drive_force,
+            torque_limit=self._drive_torque,
             dt=dt,
         )
         robot_velocity = state.robot_velocity + (contact + drive) * (dt / robots.mass_kg)
@@ -203,10 +317,10 @@ class PushingEnv(TaskEnv):
             state.yaw_rate,
             payload_force,
             payload_torque,
-            mass=cfg.payload.mass_kg,
-            inertia=cfg.payload.inertia_kgm2,
-            friction_coefficient=cfg.payload.friction_coefficient,
-            rotational_friction=cfg.payload.rotational_friction_nms,
+            mass=self._payload_mass,
+            inertia=self._payload_inertia,
+            friction_coefficient=self._friction,
+            rotational_friction=self._rotational_friction,
             gravity=cfg.gravity_mps2,
             dt=dt,
         )
@@ -221,30 +335,35 @@ class PushingEnv(TaskEnv):
             robot_yaw_rate,
         )
 
-    def broadcast(self) -> torch.Tensor:
-        c, s = torch.cos(self.yaw), torch.sin(self.yaw)
-        to_goal = self._goal_world - self.position
+    def broadcast(self, state: PushingState | None = None) -> torch.Tensor:
+        """``(B, 8)`` b of ``state`` (the integrated state by default)."""
+        st = self.physics_state() if state is None else state
+        c, s = torch.cos(st.yaw), torch.sin(st.yaw)
+        to_goal = self._goal_world - st.position
         gx, gy = to_frame(to_goal[:, 0], to_goal[:, 1], c, s)
         return torch.stack(
             [
-                self.position[:, 0],
-                self.position[:, 1],
-                self.velocity[:, 0],
-                self.velocity[:, 1],
-                wrap_angle(self.yaw),
-                self.yaw_rate,
+                st.position[:, 0],
+                st.position[:, 1],
+                st.velocity[:, 0],
+                st.velocity[:, 1],
+                wrap_angle(st.yaw),
+                st.yaw_rate,
                 gx,
                 gy,
             ],
             dim=1,
         )
 
-    def agent_fields(self) -> torch.Tensor:
-        c, s = torch.cos(self.yaw)[:, None], torch.sin(self.yaw)[:, None]
-        rel = self.robot_position - self.position.unsqueeze(1)
+    def agent_fields(self, state: PushingState | None = None) -> torch.Tensor:
+        """``(B, N, 8)`` each robot's fields of ``state`` (the integrated state by default);
+        the applied inputs are always the current ones (a robot knows what it applied)."""
+        st = self.physics_state() if state is None else state
+        c, s = torch.cos(st.yaw)[:, None], torch.sin(st.yaw)[:, None]
+        rel = st.robot_position - st.position.unsqueeze(1)
         px, py = to_frame(rel[..., 0], rel[..., 1], c, s)
-        vx, vy = to_frame(self.robot_velocity[..., 0], self.robot_velocity[..., 1], c, s)
-        yaw = wrap_angle(self.robot_yaw - self.yaw[:, None])
+        vx, vy = to_frame(st.robot_velocity[..., 0], st.robot_velocity[..., 1], c, s)
+        yaw = wrap_angle(st.robot_yaw - st.yaw[:, None])
         return torch.stack(
             [
                 px,
@@ -252,7 +371,7 @@ class PushingEnv(TaskEnv):
                 vx,
                 vy,
                 yaw,
-                self.robot_yaw_rate,
+                st.robot_yaw_rate,
                 self.last_input[..., 0],
                 self.last_input[..., 1],
             ],
@@ -264,3 +383,9 @@ class PushingEnv(TaskEnv):
 
     def goal(self) -> torch.Tensor:
         return self._goal_world.expand(self.batch_size, 2)
+
+    def set_goal(self, x_m: float, y_m: float) -> None:
+        """Use goal (x, y) [m] in every episode from now on."""
+        self._goal_world = torch.tensor([[x_m, y_m]], device=self.device, dtype=self.dtype).expand(
+            self.batch_size, 2
+        )
