@@ -648,3 +648,41 @@ def test_bad_training_flags_give_one_line_and_exit_2(tmp_path, flags, message):
     assert result.returncode == 2
     assert message in result.stderr and "Traceback" not in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_never_request_self_fixes_own_requests_off_everywhere(tmp_path):
+    """The actor's c_ii is constant: no sampled, deterministic, saved or exported policy ever
+    requests its own fields, and the numpy runtime computes the same actions."""
+    import numpy as np
+    from et_core.envs import make_env
+    from et_core.maddpg import MADDPG, sample_gate
+    from et_core.policy import save_policy
+    from et_core.runtime import load_runtime
+
+    env = make_env(load_task_config("pushing"), 64, comm_mode="event")
+    config = MADDPGConfig(comm_gate="binary", never_request_self=True, hidden=16, layers=2)
+    learner = MADDPG(3, env.obs_dim, env.state_dim, env.action_dim, 2, config)
+    generator = torch.Generator().manual_seed(0)
+    obs = env.reset(list(range(64))) * 3.0
+    own = torch.arange(3)
+    for _ in range(20):
+        actions = learner.act(obs, generator, explore=True)
+        assert torch.all(actions[:, own, 2 + own] == -1.0)
+        others = actions[:, 0, 3:5]
+        assert (others > 0).any() and (others < 0).any()  # the other requests still vary
+        obs = env.step(actions).obs
+    logits = learner.actor.logits(obs)
+    gate = sample_gate(logits[..., 2:], generator)
+    assert torch.all(gate[:, own, own] == -1.0)
+    directory = save_policy(tmp_path / "p", learner.actor, env, "event", 16, 2, {})
+    policy = load_policy(directory, env.config)
+    assert policy.actor.never_request_self
+    runtime = load_runtime(directory)
+    rng = np.random.default_rng(1)
+    for agent in range(3):
+        x = rng.uniform(-2, 2, env.obs_dim)
+        torch_u, torch_c, torch_d = policy.act_agent(agent, x)
+        rt_u, rt_c, rt_d = runtime.act_agent(agent, x)
+        assert torch_c[agent] == -1.0 and rt_c[agent] == -1.0
+        for a, b in ((torch_u, rt_u), (torch_c, rt_c), (torch_d, rt_d)):
+            assert np.allclose(a, b, atol=1e-6)

@@ -89,6 +89,10 @@ class MADDPGConfig:
     requests)`` of eq. (5), which is known exactly, and the actor gets that cost's gradient
     through the (binary, straight-through) gate directly instead of through the critic's
     estimate of a 0.01-per-request difference."""
+    never_request_self: bool = False
+    """Event mode: each agent's request of its own fields is fixed off (``w_ii = 0``; it
+    observes its own fields anyway, so such a request costs lambda and tells it nothing). The
+    policy keeps the paper's form; only the pointless outputs are constant."""
     n_step: int = 1
     """Critic targets from n-step returns ``sum_k gamma^k r_{t+k} + gamma^n Q'(s_{t+n})``
     (truncated at the episode's end); 1 is the paper's one-step target."""
@@ -228,9 +232,19 @@ class MADDPG:
         n = num_agents
         heads = 2 if config.twin_critics else 1
         critic_shape = (n, state_dim, n * action_dim, config.hidden, config.layers, heads)
-        self.actor = Actor(n, obs_dim, action_dim, config.hidden, config.layers)
+        never_self = config.never_request_self and action_dim > control_dim
+        actor_shape = (
+            n,
+            obs_dim,
+            action_dim,
+            config.hidden,
+            config.layers,
+            never_self,
+            control_dim,
+        )
+        self.actor = Actor(*actor_shape)
         self.critic = Critic(*critic_shape)
-        self.target_actor = Actor(n, obs_dim, action_dim, config.hidden, config.layers)
+        self.target_actor = Actor(*actor_shape)
         self.target_critic = Critic(*critic_shape)
         self.target_actor.load_state_dict(self.actor.state_dict())
         self.target_critic.load_state_dict(self.critic.state_dict())

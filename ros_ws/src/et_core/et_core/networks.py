@@ -47,6 +47,11 @@ class BatchedMLP(nn.Module):
         return x
 
 
+SELF_REQUEST_LOGIT = -30.0
+"""The constant logit of a request an actor never makes: tanh gives exactly -1, and the
+binary gate's logistic noise is clamped below 13.9, so no sample ever requests."""
+
+
 class Actor(nn.Module):
     """Joint policy (eq. 6) of every agent: ``O_i -> a_i = [u_i, c_i, d_i]`` in [-1, 1].
 
@@ -55,11 +60,30 @@ class Actor(nn.Module):
     """
 
     def __init__(
-        self, num_agents: int, obs_dim: int, action_dim: int, hidden: int = 64, layers: int = 4
+        self,
+        num_agents: int,
+        obs_dim: int,
+        action_dim: int,
+        hidden: int = 64,
+        layers: int = 4,
+        never_request_self: bool = False,
+        control_dim: int = 2,
     ) -> None:
+        """``never_request_self``: agent i's ``c_ii`` logit is the constant
+        :data:`SELF_REQUEST_LOGIT`, so it never asks for its own fields (it observes them
+        anyway, eq. 6's ``O_i`` carries them beside the received ones): a policy of the
+        paper's form, ``w_ii = 0``, that spends nothing on requests without information."""
         super().__init__()
         self.num_agents, self.obs_dim, self.action_dim = num_agents, obs_dim, action_dim
+        self.never_request_self = never_request_self
         self.body = BatchedMLP(num_agents, obs_dim, action_dim, hidden, layers)
+        mask = torch.zeros(num_agents, action_dim, dtype=torch.bool)
+        if never_request_self:
+            if action_dim < control_dim + num_agents:
+                raise ValueError("never_request_self needs the event mode's request outputs c")
+            mask[torch.arange(num_agents), control_dim + torch.arange(num_agents)] = True
+        # A buffer (saved with the weights, moved with .to()), one row per agent.
+        self.register_buffer("self_request_mask", mask, persistent=False)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """``obs (B, N, obs_dim) -> actions (B, N, action_dim)`` in [-1, 1]."""
@@ -69,7 +93,10 @@ class Actor(nn.Module):
         """``obs (B, N, obs_dim) -> (B, N, action_dim)`` before the tanh. A communication
         output requests (``> 0``) exactly when its logit is positive; the trainer's binary gate
         samples requests from these logits (P(request) = sigmoid(logit))."""
-        return self.body(obs.transpose(0, 1)).transpose(0, 1)
+        logits = self.body(obs.transpose(0, 1)).transpose(0, 1)
+        if self.never_request_self:
+            logits = logits.masked_fill(self.self_request_mask, SELF_REQUEST_LOGIT)
+        return logits
 
     def forward_agent(self, agent: int, obs: torch.Tensor) -> torch.Tensor:
         """Agent ``agent``'s network alone: ``obs (B, obs_dim) -> (B, action_dim)`` (on a robot)."""
@@ -79,7 +106,21 @@ class Actor(nn.Module):
             x = torch.addmm(bias[agent], x, weight[agent])
             if index < last:
                 x = torch.relu(x)
+        if self.never_request_self:
+            x = x.masked_fill(self.self_request_mask[agent], SELF_REQUEST_LOGIT)
         return torch.tanh(x)
+
+    def folded_parameters(self) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
+        """``(weights, biases)`` of the body with ``never_request_self`` folded into the last
+        layer (zero weights and bias :data:`SELF_REQUEST_LOGIT` for each ``c_ii``), so a plain
+        MLP evaluator (the numpy runtime) computes exactly this actor."""
+        weights = [w.detach().clone() for w in self.body.weights]
+        biases = [b.detach().clone() for b in self.body.biases]
+        if self.never_request_self:
+            mask = self.self_request_mask
+            weights[-1] = weights[-1].masked_fill(mask.unsqueeze(1), 0.0)
+            biases[-1] = biases[-1].masked_fill(mask.view(biases[-1].shape), SELF_REQUEST_LOGIT)
+        return weights, biases
 
 
 class Critic(nn.Module):

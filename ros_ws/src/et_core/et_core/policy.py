@@ -97,7 +97,13 @@ def save_policy(
     metadata = {
         "format_version": POLICY_FORMAT_VERSION,
         **layout_metadata(env, comm_mode),
-        "network": {"hidden": hidden, "layers": layers, "activation": "relu", "output": "tanh"},
+        "network": {
+            "hidden": hidden,
+            "layers": layers,
+            "activation": "relu",
+            "output": "tanh",
+            "never_request_self": actor.never_request_self,
+        },
         "actor_sha256": file_sha256(actor_path),
         **extra,
     }
@@ -182,6 +188,7 @@ def load_policy(directory: str | Path, task_config: TaskConfig | None = None) ->
         metadata["action_dim"],
         network["hidden"],
         network["layers"],
+        never_request_self=bool(network.get("never_request_self", False)),
     )
     try:
         state = torch.load(actor_path, map_location="cpu", weights_only=True)

@@ -84,11 +84,11 @@ def write_runtime(
 def write_runtime_of_actor(directory: str | Path, actor, metadata: dict[str, Any]) -> Path:
     """:func:`write_runtime` from an ``et_core.networks.Actor`` (its stacked per-agent weights,
     in float64); needs no torch import here, only the actor's tensors."""
-    body = actor.body
+    weights, biases = actor.folded_parameters()
     return write_runtime(
         directory,
-        [w.detach().double().cpu().numpy() for w in body.weights],
-        [b.detach().double().cpu().numpy() for b in body.biases],
+        [w.double().cpu().numpy() for w in weights],
+        [b.double().cpu().numpy() for b in biases],
         metadata,
     )
 
