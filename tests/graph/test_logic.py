@@ -44,6 +44,42 @@ def test_pymunk_world_matches_the_batched_simulator(pushing):
         assert worst < 1e-12  # measured 7e-15 m: rounding only
 
 
+def test_pymunk_world_draws_the_batched_simulators_randomized_episode():
+    """With domain randomization (physics and failure; no measurement effects, which the graph
+    has for real), the pymunk world runs the same episode as the batched simulator."""
+    config = load_task_config(
+        "pushing-dr",
+        {
+            "randomization.pose_noise_m": 0.0,
+            "randomization.pose_noise_rad": 0.0,
+            "randomization.pose_latency_steps": [0, 0],
+            "randomization.answer_loss_probability": 0.0,
+            "randomization.goal_offset_m": [0.0, 0.0],  # the graph's goal is the operator's
+        },
+    )
+    for seed in (3, 4):
+        env = make_env(config, 1, comm_mode="none", dtype=torch.float64)
+        env.reset([seed])
+        sim = PushingSimulation(config)
+        sim.reset(seed=seed, episode=0, start_s=0.0)
+        draw = sim.draw
+        assert draw == env.draws[0] and draw.payload_mass_scale != 1.0
+        assert sim.world.payload.mass == pytest.approx(
+            config.payload.mass_kg * draw.payload_mass_scale
+        )
+        for _ in range(60):
+            actions = pushing_heuristic(env)
+            env.step(actions)
+            for _ in range(config.timing.substeps):
+                sim.advance_substep(actions[0, :, :2].numpy())
+            # The failed robot's input is zero in both from the drawn step on.
+            assert np.array_equal(sim.world.applied_input, env.last_input[0].numpy())
+        assert draw.failure_step < 60 and not sim.world.applied_input[draw.failed_robot].any()
+        assert np.allclose(
+            env.robot_position[0].numpy(), [tuple(r.position) for r in sim.world.robots], atol=1e-9
+        )
+
+
 def test_both_simulators_clamp_commands_to_the_exact_bounds(pushing):
     # A float32 bound (0.2 -> 0.2000000030) once made every saturated command differ between the
     # graph and the batched simulator, and the episodes diverged.

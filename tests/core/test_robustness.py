@@ -1,0 +1,70 @@
+"""The robustness suite: its cases are the paper's setting with one named thing changed."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from et_core import robustness
+from et_core.config import config_to_dict, load_task_config
+
+POLICIES = Path(__file__).resolve().parents[2] / "policies"
+HIGH = str(POLICIES / "pushing-high")
+
+
+def _flatten(data, prefix=""):
+    out = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out |= _flatten(value, f"{name}.")
+        else:
+            out[name] = value
+    return out
+
+
+def test_the_suite_covers_the_issues_cases():
+    names = {case.name for case in robustness.CASES}
+    for wanted in (
+        "paper", "robot 2 fails", "robot 3 fails", "failure early", "failure late", "no failure",
+        "mass +25%", "mass -25%", "friction +25%", "friction -25%", "drive -20%", "goal moved",
+        "pose noise", "lost answers",
+    ):  # fmt: skip
+        assert wanted in names
+
+
+def test_each_case_changes_only_what_it_names():
+    base = _flatten(config_to_dict(load_task_config("pushing")))
+    for case in robustness.CASES:
+        changed = _flatten(config_to_dict(robustness.case_config(case)))
+        differs = {key for key in base if base[key] != changed[key]}
+        assert differs == set(case.overrides), case.name
+    mass = next(c for c in robustness.CASES if c.name == "mass +25%")
+    assert robustness.case_config(mass).payload.mass_kg == pytest.approx(4.8 * 1.25)
+
+
+def test_suite_runs_a_shipped_policy_and_writes_json(tmp_path, capsys):
+    out = tmp_path / "suite.json"
+    rc = robustness.main(
+        [HIGH, "--episodes", "20", "--cases", "paper,robot 2 fails",
+         "--json", str(out)]
+    )  # fmt: skip
+    assert rc == 0
+    printed = capsys.readouterr().out
+    assert "| paper |" in printed and "| robot 2 fails |" in printed
+    results = json.loads(out.read_text())["results"][HIGH]
+    assert set(results) == {"paper", "robot 2 fails"}
+    assert results["paper"]["episodes"] == 20
+    # high communicates everything every step: 150 x 3 x 3 x 6 fields whatever fails.
+    assert results["robot 2 fails"]["mean_comm_cost"] == 8100
+
+
+def test_bad_input_is_one_clear_line(capsys):
+    assert robustness.main([HIGH, "--cases", "meteor strike"]) == 2
+    assert "unknown case 'meteor strike'" in capsys.readouterr().err
+    assert (
+        robustness.main([str(POLICIES / "transport-event"), "--episodes", "2", "--cases", "paper"])
+        == 2
+    )
+    assert "transport-event" in capsys.readouterr().err
