@@ -42,6 +42,15 @@ NAMES = (
     "pushing-low",
     "pushing-none",
 )
+DR_NAMES = ("pushing-event-dr", "pushing-high-dr")
+"""Policies trained with domain randomization (config ``pushing-dr``, issue 9)."""
+ROBUSTNESS_NAMES = (
+    "pushing-event",
+    "pushing-high",
+    "pushing-low",
+    "pushing-none",
+    *DR_NAMES,
+)  # the robustness table's columns
 PUSHING_MODES = ("high", "low", "none", "event")  # Table III's column order
 # The paper's values (Shibata et al., section V). Nothing else on the page is a constant.
 PAPER_SUCCESS = {"high": 0.99, "low": 0.87, "none": 0.84, "event": 0.99}  # Table III
@@ -358,6 +367,97 @@ def cost_by_requester(shipped: Shipped, config: TaskConfig, episodes: int = 200)
 
 
 # ---- the page ------------------------------------------------------------------------------
+def robustness_section(policies_dir: Path, img: Path, base: Path, episodes: int, log) -> list[str]:
+    """Issue 9: every shipped pushing policy over the robustness suite, the -dr policies on
+    their own training distribution and per seed, and Fig. 8 for a failure of robot 2."""
+    from et_core.robustness import CASES, case_config, run_suite
+
+    present = [n for n in ROBUSTNESS_NAMES if (policies_dir / n / METADATA_FILE).is_file()]
+    lines = ["## Robustness: any robot may fail, domain randomization (issue 9)", ""]
+    if episodes <= 0 or not present:
+        return [*lines, "Not evaluated (`--robustness-episodes 0` or no pushing policy).", ""]
+    results = {}
+    for name in present:
+        log(f"robustness suite of {name} ({episodes} episodes per case)")
+        try:
+            results[name] = run_suite(str(policies_dir / name), CASES, episodes)
+        except PolicyError as error:
+            lines.append(f"- `{name}`: not evaluated ({error})")
+    lines += [
+        (
+            f"`python -m et_core.robustness policies/<name> --episodes {episodes}`: each case is "
+            "the paper's setting (`pushing.yaml`) with one thing changed, on the evaluation "
+            "seeds; a cell is success [95% CI] and mean C. The `-dr` policies were trained on "
+            "`pushing-dr` (ranges in docs/tasks.md), the others on the paper's setting only."
+        ),
+        "",
+    ]
+    header = ["case", *[f"`{n}`" for n in results]]
+    rows = []
+    for case in CASES:
+        row = [f"{case.name} ({case.description})"]
+        for name in results:
+            r = results[name][case.name]
+            row.append(f"{fmt_rate(r)}, C {r.mean_comm_cost:.0f}")
+        rows.append(row)
+    worst = ["worst case"]
+    for by_case in results.values():
+        case, r = min(by_case.items(), key=lambda item: item[1].success_rate)
+        worst.append(f"{r.success_rate:.3f} ({case})")
+    rows.append(worst)
+    lines += [*table(header, rows), ""]
+    dr_present = [n for n in DR_NAMES if n in results]
+    if dr_present:
+        dr_config = load_task_config("pushing-dr")
+        rows = []
+        for name in dr_present:
+            log(f"evaluating {name} on pushing-dr")
+            own = evaluate_dir(policies_dir / name, dr_config, max(episodes, 1000))
+            meta = json.loads((policies_dir / name / METADATA_FILE).read_text())
+            wall = meta.get("wall_time_s")
+            seeds, _ = read_seeds_json(policies_dir / name / "seeds.json")
+            seed_text = ", ".join(
+                f"s{r['seed']} {float(r['success_rate']):.3f} (C {float(r['mean_comm_cost']):.0f})"
+                for r in sorted(seeds or [], key=lambda r: r["seed"])
+            )
+            rows.append(
+                [
+                    f"`{name}`",
+                    f"{fmt_rate(own)}",
+                    f"{own.mean_performance:.1f}",
+                    fmt_cost(own.mean_comm_cost),
+                    f"{wall / 60:.1f} min" if isinstance(wall, (int, float)) else "",
+                    seed_text,
+                ]
+            )
+        lines += [
+            f"On their own training distribution (`pushing-dr`, {max(episodes, 1000)} episodes):",
+            "",
+            *table(["policy", "success", "mean E", "mean C", "training time", "every seed"], rows),
+            "",
+        ]
+    if "pushing-event-dr" in results:
+        robot_2 = next(c for c in CASES if c.name == "robot 2 fails")
+        log("topology of pushing-event-dr with robot 2 failing")
+        for path in plots.plot_topology(
+            policies_dir / "pushing-event-dr",
+            img / "pushing-event-dr-robot2-topology.png",
+            seed=EVAL_SEED_BASE,
+            every_s=2.5,
+            task_config=case_config(robot_2),
+        ):
+            lines += [
+                (
+                    "Fig. 8 with robot 2 failing (`pushing-event-dr`, first evaluation seed): "
+                    "who requests what from whom, before and after the failure."
+                ),
+                "",
+                f"![{path.stem}]({rel(path, base)})",
+                "",
+            ]
+    return lines
+
+
 def seed_summary(
     entry: tuple[str, list[dict[str, float]]] | None, key: str = "success_rate"
 ) -> tuple[float, float] | None:
@@ -434,6 +534,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
     parser.add_argument("--img", type=Path, default=None, help="default: <out dir>/img")
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument(
+        "--robustness-episodes",
+        type=int,
+        default=300,
+        help="episodes per robustness case and policy (0: skip the section)",
+    )
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     out: Path = args.out
@@ -739,6 +845,8 @@ def main(argv: list[str] | None = None) -> int:
         ),
         "",
     ]
+
+    lines += robustness_section(args.policies, img, base, args.robustness_episodes, log)
 
     # Seed spread.
     lines += ["## Spread over training seeds", ""]

@@ -35,10 +35,16 @@ def test_shipped_policy_reproduces_its_recorded_results(directory):
     metadata = json.loads((directory / "policy.json").read_text())
     for key in REQUIRED:
         assert key in metadata, f"{directory.name}: policy.json lacks {key}"
-    task, mode = directory.name.split("-", 1)
+    # <task>-<mode>, or <task>-<mode>-<variant> for a config variant (pushing-event-dr: the
+    # config pushing-dr).
+    task, mode, *variant = directory.name.split("-")
+    config_name = "-".join([task, *variant])
     assert metadata["task"] == task and metadata["comm_mode"] == mode
+    assert metadata["train_config"]["task"] == config_name
     config = config_from_dict(metadata["task_config"])
-    assert config == load_task_config(task), "shipped policies are trained on the real task"
+    assert config == load_task_config(config_name), (
+        "shipped policies are trained on a shipped config"
+    )
     policy = load_policy(directory, config)
     assert layout_metadata(make_env(config, 1, comm_mode=mode), mode).items() <= metadata.items()
     recorded = metadata["regression"]
