@@ -26,6 +26,7 @@ SHELL ["/bin/bash", "-o", "pipefail", "-c"]
 #   rclpy + message packages (geometry_msgs, std_msgs, builtin_interfaces, rosgraph_msgs),
 #   the generators for et_interfaces (rosidl_default_generators, ament_cmake),
 #   Fast DDS (Jazzy's default RMW; the only one the pip path installs), ros2cli + ros2run,
+#   ros2launch + launch_ros (et_graph's launch/sim_graph.launch.py),
 #   rosbag2 with the MCAP storage plugin (for `ros2 bag info` on our recordings),
 #   colcon, compilers/cmake and the Python headers for the rosidl C extensions, pip and venv.
 # Versions are not pinned (DL3008): the ROS apt repository only serves the latest release of
@@ -44,6 +45,8 @@ RUN apt-get update \
         ros-jazzy-rmw-fastrtps-cpp \
         ros-jazzy-ros2cli \
         ros-jazzy-ros2run \
+        ros-jazzy-ros2launch \
+        ros-jazzy-launch-ros \
         ros-jazzy-rosbag2 \
         ros-jazzy-rosbag2-storage-mcap \
         python3-colcon-common-extensions \

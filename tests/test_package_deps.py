@@ -28,14 +28,23 @@ ROSDEP_KEYS = {
     "rosbags": "python3-rosbags-pip",
 }
 # ROS packages are their own keys.
-ROS_PREFIXES = ("rclpy", "ament_index_python", "builtin_interfaces", "rosgraph_msgs", "et_")
+ROS_PREFIXES = (
+    "rclpy",
+    "ament_index_python",
+    "builtin_interfaces",
+    "rosgraph_msgs",
+    "et_",
+    "launch",  # launch, launch_ros (the launch files)
+)
 ROS_SUFFIXES = ("_msgs", "_srvs", "_interfaces")
 
 
 def imported_modules(package: str) -> set[str]:
-    """Top-level modules imported anywhere in ``package`` (function-level imports included)."""
+    """Top-level modules imported anywhere in ``package`` (function-level imports included),
+    its launch files too."""
     found = set()
-    for path in (SRC / package / package).rglob("*.py"):
+    sources = [*(SRC / package / package).rglob("*.py"), *(SRC / package / "launch").glob("*.py")]
+    for path in sources:
         for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
             if isinstance(node, ast.Import):
                 found |= {alias.name.split(".")[0] for alias in node.names}

@@ -14,6 +14,9 @@
   <exec_depend>et_sim</exec_depend>
   <exec_depend>et_server</exec_depend>
   <exec_depend>et_agent</exec_depend>
+  <!-- launch/sim_graph.launch.py (apt and Docker installs; not on PyPI, so not in the venv) -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-mcap-ros2-support-pip</exec_depend>

@@ -21,11 +21,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from et_core.names import agent_node_name
-
-REQUEST_BUDGET_S = {"lockstep": 1.0, "realtime": 0.05}
-"""How long an agent waits for its field answers, by mode: a decision must fit the 0.25 s period
-in real time; in lockstep the simulator waits for the agents anyway."""
+from et_graph.bringup import (  # noqa: F401 - REQUEST_BUDGET_S re-exported (replay)
+    REQUEST_BUDGET_S,
+    node_specs,
+    ros_args,
+    team_namespace,
+    team_robots,
+)
 
 
 def executable(package: str, name: str, prefixes: str | None = None) -> str:
@@ -154,11 +156,10 @@ class Graph:
         )
 
     def team_namespace(self, team: int) -> str:
-        return "" if self.options.teams == 1 else f"/team_{team}"
+        return team_namespace(self.options.teams, team)
 
     def team_robots(self, team: int) -> list[str]:
-        n = self.num_agents
-        return [f"robot_{n * team + i}" for i in range(n)]
+        return team_robots(self.num_agents, team)
 
     def start(self) -> None:
         from et_core.config import load_task_config
@@ -166,74 +167,8 @@ class Graph:
         o = self.options
         config = load_task_config(o.task)
         self.config = config
-        self.num_agents = n = config.num_agents
-        policy = str(Path(o.policy).resolve())
-        common = ["--ros-args", "-p", f"task:={o.task}"]
-        sim_params = {
-            "mode": o.mode,
-            "speed": o.speed,
-            "mocap_rate_hz": o.mocap_rate_hz,
-            "lockstep_timeout_s": o.lockstep_timeout_s,
-            "failure": o.failure,
-            "teams": o.teams,
-            "team_spacing_m": o.team_spacing_m,
-            "pose_reliability": o.pose_reliability,
-        }
-        sim_args = [a for k, v in sim_params.items() for a in ("-p", f"{k}:={v}")]
-        self.start_process(
-            "sim", [executable("et_sim", "sim_node"), *common, *sim_args, *o.extra_sim_params]
-        )
-        for team in range(o.teams):
-            ns = self.team_namespace(team)
-            team_args = (
-                []
-                if o.teams == 1
-                else [
-                    "-r",
-                    f"__ns:={ns}",
-                    "-p",
-                    f"payload_name:=payload_{team}",
-                    "-p",
-                    f"robot_names:=[{','.join(self.team_robots(team))}]",
-                    "-p",
-                    f"origin_y_m:={team * o.team_spacing_m}",
-                ]
-            )
-            state_file = Path(o.log_dir).resolve() / f"server{ns.replace('/', '_')}.state.json"
-            state_file.unlink(missing_ok=True)  # a previous run's episode is not ours
-            self.start_process(
-                f"server{ns.replace('/', '_')}",
-                [
-                    executable("et_server", "server_node"),
-                    *common,
-                    *team_args,
-                    "-p",
-                    f"pose_reliability:={o.pose_reliability}",
-                    # The simulator's /clock is the poses' time base (the future-stamp check).
-                    "-p",
-                    "use_sim_time:=true",
-                    # The episode's ledger survives a restart of this server.
-                    "-p",
-                    f"state_file:={state_file}",
-                ],
-            )
-        if o.record:
-            self.start_process(
-                "recorder",
-                [
-                    executable("et_server", "recorder_node"),
-                    "--ros-args",
-                    "-p",
-                    f"output:={Path(o.record).resolve()}",
-                ],
-            )
-        agents = [(team, i) for team in range(o.teams) for i in range(n)]
-        budget_s = o.request_budget_s
-        if budget_s is None:
-            budget_s = REQUEST_BUDGET_S[o.mode]
-        # Lockstep: a step may take long on a loaded machine while the simulator waits; the
-        # agents' stale-broadcast stop (0.5 s, for real time) would only add noise there.
-        stale_s = o.lockstep_timeout_s if o.mode == "lockstep" else 0.5
+        self.num_agents = config.num_agents
+        specs = node_specs(o, self.num_agents)
         agent_prefixes, agent_env = None, None
         if o.agent_env_script:
             agent_env = profile_env(o.agent_env_script)
@@ -241,41 +176,32 @@ class Graph:
                 agent_env[key] = self.env[key]
             agent_env.pop("ROS_STATIC_PEERS", None)
             agent_prefixes = agent_env.get("AMENT_PREFIX_PATH", "")
+        agents = [spec for spec in specs if spec.package == "et_agent"]
+        for spec in specs:
+            if spec.package == "et_agent":
+                continue
+            if spec.process.startswith("server"):
+                # A previous run's episode is not ours.
+                Path(spec.parameters["state_file"]).unlink(missing_ok=True)
+            extra = o.extra_sim_params if spec.process == "sim" else []
+            self.start_process(
+                spec.process, [executable(spec.package, spec.executable), *ros_args(spec), *extra]
+            )
         if o.agents_per_process <= 1:
-            for team, i in agents:
-                robot = self.team_robots(team)[i] if o.teams > 1 else f"robot_{i}"
-                name = f"agent_{i}" if o.teams == 1 else f"agent_{robot}"
-                ns_args = [] if o.teams == 1 else ["-r", f"__ns:={self.team_namespace(team)}"]
-                self.start_process(
-                    name,
-                    [
-                        executable("et_agent", "agent_node", agent_prefixes),
-                        *common,
-                        "-p",
-                        f"agent_index:={i}",
-                        "-p",
-                        f"robot_name:={robot}",
-                        "-p",
-                        f"policy:={policy}",
-                        "-p",
-                        f"request_budget_s:={budget_s}",
-                        "-p",
-                        f"stale_after_s:={stale_s}",
-                        # One time base: header stamps on the simulator's /clock.
-                        "-p",
-                        "use_sim_time:=true",
-                        "-r",
-                        f"__node:={agent_node_name(robot)}",
-                        *ns_args,
-                    ],
-                    env=agent_env,
-                )
+            for spec in agents:
+                command = [executable("et_agent", "agent_node", agent_prefixes), *ros_args(spec)]
+                self.start_process(spec.process, command, env=agent_env)
         else:
             for g in range(0, len(agents), o.agents_per_process):
-                specs = []
-                for team, i in agents[g : g + o.agents_per_process]:
-                    robot = self.team_robots(team)[i] if o.teams > 1 else f"robot_{i}"
-                    specs += ["--agent", f"{self.team_namespace(team)}:{i}:{robot}"]
+                group = agents[g : g + o.agents_per_process]
+                first = group[0].parameters
+                specs_args = []
+                for spec in group:
+                    p = spec.parameters
+                    specs_args += [
+                        "--agent",
+                        f"{spec.namespace}:{p['agent_index']}:{p['robot_name']}",
+                    ]
                 self.start_process(
                     f"agents_{g // o.agents_per_process}",
                     [
@@ -283,12 +209,12 @@ class Graph:
                         "--task",
                         o.task,
                         "--policy",
-                        policy,
+                        first["policy"],
                         "--request-budget-s",
-                        str(budget_s),
+                        str(first["request_budget_s"]),
                         "--stale-after-s",
-                        str(stale_s),
-                        *specs,
+                        str(first["stale_after_s"]),
+                        *specs_args,
                     ],
                     env=agent_env,
                 )

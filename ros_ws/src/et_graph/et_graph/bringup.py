@@ -1,0 +1,181 @@
+"""The graph's nodes as data: which executable, node name, namespace and parameters each has.
+
+One plan for both ways of starting the graph: the launch-free orchestrator
+(:class:`et_graph.graph.Graph` turns each :class:`NodeSpec` into a ``--ros-args`` command line)
+and the launch file of an apt or Docker install (``ros2 launch et_graph sim_graph.launch.py``,
+``launch/sim_graph.launch.py`` turns each into a ``launch_ros`` ``Node``). No rclpy or launch
+import here, so the plan is tested on any machine.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from et_core.names import agent_node_name
+
+REQUEST_BUDGET_S = {"lockstep": 1.0, "realtime": 0.05}
+"""How long an agent waits for its field answers, by mode: a decision must fit the 0.25 s period
+in real time; in lockstep the simulator waits for the agents anyway."""
+
+STALE_BROADCAST_S = 0.5
+"""Real time: an agent stops its robot when no broadcast came for this long [s]."""
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node of the graph, as ``ros2 run`` / ``launch_ros.actions.Node`` start it."""
+
+    process: str
+    """The orchestrator's name for its process (and log file): ``sim``, ``server``, ``agent_0``."""
+    package: str
+    executable: str
+    node_name: str
+    """The node's name (each node's default, or ``et_agent_<robot>`` for agents)."""
+    namespace: str = ""
+    """``""`` or ``/team_<t>`` (several teams in one world)."""
+    parameters: dict[str, Any] = field(default_factory=dict)
+    """Parameter name -> value, each declared in the node's ``PARAMETERS`` table."""
+    rename: bool = False
+    """Whether the node name differs from the executable's default (``-r __node:=``)."""
+
+
+def team_namespace(teams: int, team: int) -> str:
+    """The namespace of team ``team`` (none when there is one team)."""
+    return "" if teams == 1 else f"/team_{team}"
+
+
+def team_robots(num_agents: int, team: int) -> list[str]:
+    """The robot names of team ``team``: ``robot_<N * team + i>``."""
+    return [f"robot_{num_agents * team + i}" for i in range(num_agents)]
+
+
+def node_specs(options, num_agents: int) -> list[NodeSpec]:
+    """Every node of the graph ``options`` (an :class:`et_graph.graph.GraphOptions`) describes,
+    in start order: simulator, one server per team, the recorder (when recording), one agent
+    per robot. ``num_agents`` is the task's N."""
+    o = options
+    policy = str(Path(o.policy).resolve()) if o.policy else ""
+    specs = [
+        NodeSpec(
+            "sim",
+            "et_sim",
+            "sim_node",
+            "et_sim",
+            parameters={
+                "task": o.task,
+                "mode": o.mode,
+                "speed": o.speed,
+                "mocap_rate_hz": o.mocap_rate_hz,
+                "lockstep_timeout_s": o.lockstep_timeout_s,
+                "failure": o.failure,
+                "teams": o.teams,
+                "team_spacing_m": o.team_spacing_m,
+                "pose_reliability": o.pose_reliability,
+            },
+        )
+    ]
+    for team in range(o.teams):
+        ns = team_namespace(o.teams, team)
+        suffix = ns.replace("/", "_")
+        parameters: dict[str, Any] = {"task": o.task}
+        if o.teams > 1:
+            parameters |= {
+                "payload_name": f"payload_{team}",
+                "robot_names": team_robots(num_agents, team),
+                "origin_y_m": team * o.team_spacing_m,
+            }
+        parameters |= {
+            "pose_reliability": o.pose_reliability,
+            # The simulator's /clock is the poses' time base (the future-stamp check).
+            "use_sim_time": True,
+            # The episode's ledger survives a restart of this server.
+            "state_file": str(Path(o.log_dir).resolve() / f"server{suffix}.state.json"),
+        }
+        specs.append(
+            NodeSpec(f"server{suffix}", "et_server", "server_node", "et_server", ns, parameters)
+        )
+    if o.record:
+        specs.append(
+            NodeSpec(
+                "recorder",
+                "et_server",
+                "recorder_node",
+                "et_recorder",
+                parameters={"output": str(Path(o.record).resolve())},
+            )
+        )
+    budget_s = o.request_budget_s if o.request_budget_s is not None else REQUEST_BUDGET_S[o.mode]
+    # Lockstep: a step may take long on a loaded machine while the simulator waits; the
+    # agents' stale-broadcast stop (for real time) would only add noise there.
+    stale_s = o.lockstep_timeout_s if o.mode == "lockstep" else STALE_BROADCAST_S
+    for team in range(o.teams):
+        for i, robot in enumerate(team_robots(num_agents, team)):
+            specs.append(
+                NodeSpec(
+                    f"agent_{i}" if o.teams == 1 else f"agent_{robot}",
+                    "et_agent",
+                    "agent_node",
+                    agent_node_name(robot),
+                    team_namespace(o.teams, team),
+                    {
+                        "task": o.task,
+                        "agent_index": i,
+                        "robot_name": robot,
+                        "policy": policy,
+                        "request_budget_s": budget_s,
+                        "stale_after_s": stale_s,
+                        # One time base: header stamps on the simulator's /clock.
+                        "use_sim_time": True,
+                    },
+                    rename=True,
+                )
+            )
+    return specs
+
+
+def parameter_arg(name: str, value: Any) -> str:
+    """``name:=value`` as ``--ros-args -p`` reads it (YAML: lowercase booleans, ``[a,b]``)."""
+    if isinstance(value, bool):
+        text = "true" if value else "false"
+    elif isinstance(value, (list, tuple)):
+        text = "[" + ",".join(str(v) for v in value) + "]"
+    else:
+        text = str(value)
+    return f"{name}:={text}"
+
+
+def ros_args(spec: NodeSpec) -> list[str]:
+    """The ``--ros-args`` part of ``spec``'s command line."""
+    args = ["--ros-args"]
+    for name, value in spec.parameters.items():
+        args += ["-p", parameter_arg(name, value)]
+    if spec.rename:
+        args += ["-r", f"__node:={spec.node_name}"]
+    if spec.namespace:
+        args += ["-r", f"__ns:={spec.namespace}"]
+    return args
+
+
+def params_file_content(specs: list[NodeSpec]) -> dict[str, dict[str, dict[str, Any]]]:
+    """A ROS 2 parameters file (``<node>: {ros__parameters: {...}}``) holding ``specs``'s
+    parameters: what ``ros2 run ... --ros-args --params-file`` and the launch file read."""
+    content = {}
+    for spec in specs:
+        key = f"{spec.namespace}/{spec.node_name}" if spec.namespace else spec.node_name
+        content[key] = {"ros__parameters": dict(spec.parameters)}
+    return content
+
+
+__all__ = [
+    "REQUEST_BUDGET_S",
+    "STALE_BROADCAST_S",
+    "NodeSpec",
+    "node_specs",
+    "parameter_arg",
+    "params_file_content",
+    "ros_args",
+    "team_namespace",
+    "team_robots",
+]

@@ -1,0 +1,112 @@
+"""The graph's plan (et_graph.bringup): one source for the orchestrator and the launch file."""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+from pathlib import Path
+
+import pytest
+import yaml
+from et_graph import bringup
+from et_graph.graph import Graph, GraphOptions, executable
+
+ET_GRAPH = Path(__file__).resolve().parents[2] / "ros_ws" / "src" / "et_graph"
+NODE_MODULES = {
+    ("et_sim", "sim_node"): "et_sim.sim_node",
+    ("et_server", "server_node"): "et_server.server_node",
+    ("et_server", "recorder_node"): "et_server.recorder_node",
+    ("et_agent", "agent_node"): "et_agent.agent_node",
+}
+ROS_BUILTIN = {"use_sim_time"}
+
+
+def _declared(spec: bringup.NodeSpec) -> dict[str, tuple]:
+    return importlib.import_module(NODE_MODULES[(spec.package, spec.executable)]).PARAMETERS
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        GraphOptions(policy="policies/pushing-event", mode="realtime", record="/tmp/r.mcap"),
+        GraphOptions(policy="policies/pushing-event", teams=2),
+    ],
+    ids=["realtime-recorded", "lockstep-two-teams"],
+)
+def test_every_planned_node_exists_and_every_parameter_is_declared_in_range(options):
+    specs = bringup.node_specs(options, 3)
+    names = [(s.namespace, s.node_name) for s in specs]
+    assert len(names) == len(set(names)), "node names must be unique"
+    assert len({s.process for s in specs}) == len(specs)
+    for spec in specs:
+        assert Path(executable(spec.package, spec.executable)).exists()
+        table = _declared(spec)
+        for name, value in spec.parameters.items():
+            if name in ROS_BUILTIN:
+                continue
+            assert name in table, f"{spec.node_name}: {name} is not a declared parameter"
+            _description, *bounds = table[name]
+            if bounds:
+                assert bounds[0] <= value <= bounds[1], f"{spec.node_name}.{name} = {value}"
+    agents = [s for s in specs if s.package == "et_agent"]
+    assert len(agents) == 3 * options.teams
+    assert {s.node_name for s in agents} == {
+        f"et_agent_robot_{k}" for k in range(3 * options.teams)
+    }
+    budget = agents[0].parameters["request_budget_s"]
+    assert budget == bringup.REQUEST_BUDGET_S[options.mode]
+
+
+def test_the_orchestrator_starts_exactly_the_plan(tmp_path):
+    options = GraphOptions(
+        policy="policies/pushing-event", mode="realtime", log_dir=str(tmp_path), record="x.mcap"
+    )
+    started: dict[str, list[str]] = {}
+
+    class Dry(Graph):
+        def start_process(self, name, command, env=None):
+            started[name] = command
+
+        def init_ros(self):
+            pass
+
+    Dry(options).start()
+    specs = bringup.node_specs(options, 3)
+    assert list(started) == [s.process for s in specs]
+    for spec in specs:
+        assert started[spec.process][1:] == bringup.ros_args(spec)
+    agent = started["agent_1"]
+    for arg in ("use_sim_time:=true", "__node:=et_agent_robot_1", "request_budget_s:=0.05"):
+        assert arg in agent
+
+
+def test_parameter_args_are_what_ros_args_parse():
+    assert bringup.parameter_arg("use_sim_time", True) == "use_sim_time:=true"
+    assert bringup.parameter_arg("robot_names", ["robot_3", "robot_4"]) == (
+        "robot_names:=[robot_3,robot_4]"
+    )
+    assert bringup.parameter_arg("speed", 1.0) == "speed:=1.0"
+
+
+def test_the_shipped_params_file_holds_the_orchestrators_defaults():
+    content = yaml.safe_load((ET_GRAPH / "config" / "sim_graph.params.yaml").read_text())
+    specs = bringup.node_specs(GraphOptions(policy="p", mode="realtime"), 3)
+    planned = bringup.params_file_content(specs)
+    for node, section in content.items():
+        assert node in planned, f"{node} is not a node of the graph"
+        for name, value in section["ros__parameters"].items():
+            assert planned[node]["ros__parameters"][name] == value, f"{node}.{name}"
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("launch_ros") is None,
+    reason="launch/launch_ros are not on PyPI: tested in the Docker image (apt ROS)",
+)
+def test_the_launch_file_builds():  # pragma: no cover - needs an apt ROS install
+    spec = importlib.util.spec_from_file_location(
+        "sim_graph_launch", ET_GRAPH / "launch" / "sim_graph.launch.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    description = module.generate_launch_description()
+    assert len(description.entities) == 6
