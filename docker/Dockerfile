@@ -78,7 +78,7 @@ SHELL ["/bin/bash", "-o", "pipefail", "-c"]
 # older apt copies (numpy, PyYAML, setuptools). /usr/bin/python3 is 3.12 (Ubuntu 24.04).
 RUN /usr/bin/python3 -m venv --system-site-packages "$ET_VENV"
 WORKDIR /ws
-COPY requirements/base.txt requirements/base.txt
+COPY requirements/base.txt requirements/lock-dev.txt requirements/
 # Same torch guard as bootstrap.sh: unless a CPU torch is installed by now, resolve the pin with
 # a dry run (metadata only) and stop before a multi-GB CUDA build is downloaded.
 RUN grep -E '^torch==' requirements/base.txt > /tmp/torch.txt \
@@ -98,7 +98,7 @@ RUN grep -E '^torch==' requirements/base.txt > /tmp/torch.txt \
         fi; \
     fi \
     && rm -f /tmp/torch.txt /tmp/torch.json \
-    && python -m pip install --no-cache-dir -r requirements/base.txt
+    && python -m pip install --no-cache-dir -r requirements/base.txt -c requirements/lock-dev.txt
 
 # --- 3. (no CMake include-path fix) -------------------------------------------------------
 # bootstrap.sh step 3 rewrites include paths hard-coded in the PyPI ROS wheels' CMake files.
@@ -128,10 +128,41 @@ VOLUME ["/data"]
 USER 10001:10001
 ENTRYPOINT ["/usr/local/bin/et-entrypoint"]
 
-# --- robot: the same image, for running single nodes ---------------------------------------
-# Robot mode (hardware drivers, the safety layer between policy and actuators) is future work
-# and not part of this image yet; this target only runs the existing nodes by hand.
-FROM build AS robot
+# --- robot: the robot profile (scripts/bootstrap_robot.sh): agents, safety, server, recorder -
+# Python 3.12 (Ubuntu 24.04's, as on a Jazzy robot) without torch, pymunk or matplotlib: the
+# agents act through et_core.runtime (numpy). Same requirement and lock files as the pip path's
+# robot profile; ROS from apt instead of requirements/robot-ros.txt.
+FROM ros-deps AS robot
+ENV ET_VENV=/opt/et-venv \
+    PATH=/opt/et-venv/bin:$PATH \
+    VIRTUAL_ENV=/opt/et-venv \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    PIP_NO_INPUT=1 \
+    ROS_LOG_DIR=/tmp/ros-log
+SHELL ["/bin/bash", "-o", "pipefail", "-c"]
+RUN /usr/bin/python3 -m venv --system-site-packages "$ET_VENV"
+WORKDIR /ws
+COPY requirements/robot.txt requirements/lock-robot.txt requirements/
+RUN python -m pip install --no-cache-dir -r requirements/robot.txt -c requirements/lock-robot.txt
+COPY ros_ws/src ros_ws/src
+WORKDIR /ws/ros_ws
+# The robot profile's packages (bootstrap_robot.sh's PACKAGES; tests/test_docker.py keeps the
+# two lists equal).
+RUN source /opt/ros/jazzy/setup.bash \
+    && python -m colcon build --base-paths src --symlink-install \
+        --packages-select et_interfaces et_core et_ros et_agent et_server \
+        --cmake-args -DBUILD_TESTING=OFF \
+    && ! python -c "import torch" 2>/dev/null \
+    && rm -rf log
+WORKDIR /ws
+COPY policies policies
+COPY docker/entrypoint.sh /usr/local/bin/et-entrypoint
+RUN chmod 0755 /usr/local/bin/et-entrypoint \
+    && useradd --create-home --uid 10001 --user-group et \
+    && install -d -o 10001 -g 10001 /data
+VOLUME ["/data"]
+USER 10001:10001
+ENTRYPOINT ["/usr/local/bin/et-entrypoint"]
 CMD ["bash", "-c", "echo 'Run one agent per robot, e.g.:'; echo '  ros2 run et_agent agent_node --ros-args -p policy:=/ws/policies/<name> -p agent_index:=<i> [-p task:=pushing] [-p robot_name:=robot_<i>]'; echo 'ROS discovery is loopback-only unless ET_DISCOVERY=subnet is set (see docs/docker.md).'"]
 
 # --- sim-graph (default target): the orchestrator demo, as scripts/demo.sh -----------------

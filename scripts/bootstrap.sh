@@ -49,7 +49,8 @@ export PATH="$VENV/bin:$PATH"
 unset PYTHONHOME
 
 # --- 2. Python packages -------------------------------------------------------------------
-REQ_FILES=(requirements/base.txt requirements/ros.txt requirements/dev.txt requirements/train.txt)
+REQ_FILES=(requirements/base.txt requirements/ros.txt requirements/dev.txt requirements/train.txt
+           requirements/lock-dev.txt)
 req_hash="$(cat "${REQ_FILES[@]}" "$ROOT/scripts/bootstrap.sh" | sha256sum | cut -d' ' -f1)"
 
 if [[ "${ET_FORCE_PIP:-0}" == 1 || ! -f "$PIP_STAMP" || "$(cat "$PIP_STAMP")" != "$req_hash" ]]
@@ -79,9 +80,10 @@ https://download.pytorch.org/whl/cpu, or set ET_ALLOW_CUDA_TORCH=1."
     # that depends on torch (e.g. vmas) and the on-disk CPU wheel is used.
     # (-q; the grep drops pip's harmless per-package notes about the machine's local file://
     # indexes that do not carry a package.)
+    # The lock (scripts/lock.sh) pins every transitive dependency too, as constraints.
     "$VPY" -m pip install -q \
         -r requirements/base.txt -r requirements/ros.txt -r requirements/dev.txt \
-        -r requirements/train.txt 2>&1 \
+        -r requirements/train.txt -c requirements/lock-dev.txt 2>&1 \
         | { grep -v -E "^WARNING: Location 'file://.*' is ignored" || true; }
     echo "$req_hash" > "$PIP_STAMP"
 else

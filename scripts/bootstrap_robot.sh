@@ -43,11 +43,13 @@ fi
 export VIRTUAL_ENV="$VENV" PATH="$VENV/bin:$PATH"
 unset PYTHONHOME PYTHONPATH
 
-req_hash="$(cat requirements/robot.txt scripts/bootstrap_robot.sh | sha256sum | cut -d' ' -f1)"
+req_hash="$(cat requirements/robot.txt requirements/robot-ros.txt requirements/lock-robot.txt \
+    scripts/bootstrap_robot.sh \
+    | sha256sum | cut -d' ' -f1)"
 if [[ ! -f "$PIP_STAMP" || "$(cat "$PIP_STAMP")" != "$req_hash" ]]; then
-    log "installing requirements/robot.txt"
+    log "installing requirements/robot.txt and robot-ros.txt"
     PIP_DISABLE_PIP_VERSION_CHECK=1 PIP_NO_INPUT=1 "$VPY" -m pip install -q \
-        -r requirements/robot.txt 2>&1 | { grep -v -E "^WARNING: Location 'file://.*' is ignored" || true; }
+        -r requirements/robot.txt -r requirements/robot-ros.txt -c requirements/lock-robot.txt 2>&1 | { grep -v -E "^WARNING: Location 'file://.*' is ignored" || true; }
     echo "$req_hash" > "$PIP_STAMP"
 fi
 # The wheels' CMake files name their build host's include paths (see bootstrap.sh).

@@ -239,3 +239,40 @@ def test_request_fields_service_over_loopback():
         node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+
+
+@pytest.mark.parametrize(
+    ("venv", "lock"),
+    [(".venv", "lock-dev.txt"), (".venv-robot", "lock-robot.txt")],
+    ids=["dev", "robot"],
+)
+def test_each_environment_holds_exactly_its_lock(venv, lock):
+    """Every installed distribution is pinned by the lock file the bootstrap installs with
+    (regenerate with scripts/lock.sh after changing requirements/*.txt)."""
+    import re
+    import subprocess
+
+    python = REPO_ROOT / venv / "bin" / "python"
+    if not python.exists():
+        pytest.skip(f"{venv} is not bootstrapped on this machine")
+    frozen = subprocess.run(
+        [str(python), "-m", "pip", "freeze", "--exclude-editable", "--disable-pip-version-check"],
+        capture_output=True,
+        text=True,
+        check=True,
+        # Without the workspace on the path: our own packages are not dependencies.
+        env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"},
+    ).stdout
+
+    def pins(text: str) -> set[str]:
+        lines = (line.strip() for line in text.splitlines())
+        return {
+            re.sub(r"\+[A-Za-z0-9.]+$", "", line).lower().replace("_", "-")
+            for line in lines
+            if line and not line.startswith("#")
+        }
+
+    installed = pins(frozen)
+    locked = pins((REPO_ROOT / "requirements" / lock).read_text())
+    assert installed - locked == set(), "installed but not locked: run scripts/lock.sh"
+    assert locked - installed == set(), "locked but not installed: re-run the bootstrap"

@@ -1,5 +1,6 @@
-"""The robot profile: agents on Jazzy's Python 3.12 without torch (scripts/bootstrap_robot.sh),
-in a lockstep episode with the simulator and server of the development profile (3.11)."""
+"""The robot profile: agents, server and recorder on Jazzy's Python 3.12 without torch
+(scripts/bootstrap_robot.sh), in a lockstep episode with the simulator of the development
+profile (3.11)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from et_core.envs import make_env
 from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.rollout import run_episodes
-from et_graph.graph import Graph, GraphOptions
+from et_graph.graph import Graph, GraphOptions, read_recording
 from run_graph import ROOT
 
 ROBOT_ENV = ROOT / "scripts" / "robot_env.sh"
@@ -23,7 +24,7 @@ SEED = EVAL_SEED_BASE + 3
     not (ROBOT_INSTALL / "setup.bash").exists(),
     reason="robot profile not built (bash scripts/bootstrap_robot.sh; needs a Python 3.12)",
 )
-def test_agents_on_python_3_12_without_torch_play_the_offline_episode(
+def test_the_robot_side_on_python_3_12_without_torch_plays_the_offline_episode(
     tmp_path, tiny_pushing_policy
 ):
     graph = Graph(
@@ -31,7 +32,8 @@ def test_agents_on_python_3_12_without_torch_play_the_offline_episode(
             policy=str(tiny_pushing_policy),
             log_dir=str(tmp_path / "logs"),
             pose_reliability="reliable",
-            agent_env_script=str(ROBOT_ENV),
+            robot_env_script=str(ROBOT_ENV),
+            record=str(tmp_path / "run.mcap"),
         )
     )
     graph.start()
@@ -44,6 +46,9 @@ def test_agents_on_python_3_12_without_torch_play_the_offline_episode(
     for i in range(3):
         log = graph.logs[f"agent_{i}"].read_text()
         assert "numpy runtime), Python 3.12" in log, log[:500]
+    for name in ("server", "recorder"):  # started from the 3.12 install, without torch
+        assert graph.commands[name][0].startswith(str(ROBOT_INSTALL)), graph.commands[name]
+    assert read_recording(tmp_path / "run.mcap")["counts"]["/et/episode_result"] == 1
     config = load_task_config("pushing")
     env = make_env(config, 1, comm_mode="event", dtype=torch.float64)
     offline = run_episodes(env, load_policy(tiny_pushing_policy, config), [SEED])

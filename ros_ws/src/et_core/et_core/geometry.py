@@ -1,23 +1,27 @@
-"""Small planar geometry helpers on batched tensors."""
+"""Small planar geometry helpers, for torch tensors and numpy arrays alike (no torch import:
+the robot profile's server and agents use them without torch)."""
 
 from __future__ import annotations
 
 import math
+from typing import TypeVar
 
-import torch
-
-
-def wrap_angle(angle: torch.Tensor) -> torch.Tensor:
-    """Wrap angles [rad] to [-pi, pi)."""
-    return torch.remainder(angle + math.pi, 2 * math.pi) - math.pi
+Array = TypeVar("Array")
+"""A torch tensor or a numpy array (the operators used here behave the same on both)."""
 
 
-def rotate(x: torch.Tensor, y: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor):
+def wrap_angle(angle: Array) -> Array:
+    """Wrap angles [rad] to [-pi, pi). (``%`` is ``torch.remainder`` on tensors and floor-mod on
+    numpy arrays: the same result, sign of the divisor.)"""
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def rotate(x: Array, y: Array, cos: Array, sin: Array):
     """Rotate the vector (x, y) by the angle whose cosine and sine are given."""
     return cos * x - sin * y, sin * x + cos * y
 
 
-def to_frame(x: torch.Tensor, y: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor):
+def to_frame(x: Array, y: Array, cos: Array, sin: Array):
     """Express the world vector (x, y) in a frame rotated by the given angle (inverse rotation)."""
     return cos * x + sin * y, -sin * x + cos * y
 

@@ -2,21 +2,20 @@
 
 The graph's server and agents must build exactly what :class:`et_core.envs.base.TaskEnv` builds.
 They do so through this module: :class:`SnapshotBuilder` turns one estimated world state into
-the broadcast b and every agent's fields by running the batched env's own code at B = 1, and
-:func:`assemble_observation` lays out ``O_i`` as ``TaskEnv.observe`` does.
+the broadcast b and every agent's fields with the batched env's own formulas
+(:mod:`et_core.pushing_fields`, in numpy: no torch import, so the robot profile's server runs
+without torch), and :func:`assemble_observation` lays out ``O_i`` as ``TaskEnv.observe`` does.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 
-from et_core.config import PushingConfig, RandomizationConfig
-from et_core.envs.pushing import PushingEnv, PushingState
+from et_core.config import PushingConfig
 from et_core.layout import FieldLayout, assemble_observation  # noqa: F401 - re-exported
+from et_core.pushing_fields import BROADCAST_LABELS, FIELD_LAYOUT, broadcast_of, fields_of
 
 
 @dataclass
@@ -44,40 +43,45 @@ class WorldEstimate:
 
 
 class SnapshotBuilder:
-    """Broadcast b and agent fields from a :class:`WorldEstimate`, by the batched env's code."""
+    """Broadcast b and agent fields from a :class:`WorldEstimate`, by the batched env's formulas.
+
+    The estimate is already measured: no simulated noise, latency or loss on top (the config's
+    randomization is the training's, not the graph's)."""
 
     def __init__(self, config: PushingConfig) -> None:
-        # The world estimate is already measured: no simulated noise, latency or loss on top.
-        nominal = dataclasses.replace(config, randomization=RandomizationConfig())
-        self._env = PushingEnv(nominal, 1, comm_mode="none", dtype=torch.float64)
-        self._env.reset([0])
-        self.layout: FieldLayout = self._env.field_layout
-        self.broadcast_labels = self._env.broadcast_labels
+        self.layout: FieldLayout = FIELD_LAYOUT
+        self.broadcast_labels = BROADCAST_LABELS
+        self._goal = np.asarray(config.episode.goal_m, dtype=np.float64)
         self.goal_m: tuple[float, float] | None = None
         """The goal set with :meth:`set_goal` (None: the task's)."""
 
     def set_goal(self, x_m: float, y_m: float) -> None:
         """Use goal (x, y) [m] instead of the task's in the broadcast's x*^B."""
-        self._env.set_goal(x_m, y_m)
+        self._goal = np.array([x_m, y_m], dtype=np.float64)
         self.goal_m = (float(x_m), float(y_m))
 
     def build(self, world: WorldEstimate) -> tuple[np.ndarray, np.ndarray]:
         """Returns ``b (len(broadcast_labels),)`` and ``fields (N, D)``."""
 
-        def t(value) -> torch.Tensor:
-            return torch.as_tensor(np.asarray(value, dtype=np.float64)).unsqueeze(0)
+        def a(value) -> np.ndarray:
+            return np.asarray(value, dtype=np.float64)
 
-        self._env.set_physics_state(
-            PushingState(
-                t(world.payload_xy),
-                t(world.payload_velocity),
-                t(world.payload_yaw),
-                t(world.payload_yaw_rate),
-                t(world.robot_xy),
-                t(world.robot_velocity),
-                t(world.robot_yaw),
-                t(world.robot_yaw_rate),
-            )
+        broadcast = broadcast_of(
+            a(world.payload_xy),
+            a(world.payload_velocity),
+            a(world.payload_yaw),
+            a(world.payload_yaw_rate),
+            self._goal,
+            np,
         )
-        self._env.last_input = t(world.applied_input)
-        return self._env.broadcast()[0].numpy(), self._env.agent_fields()[0].numpy()
+        fields = fields_of(
+            a(world.payload_xy),
+            a(world.payload_yaw),
+            a(world.robot_xy),
+            a(world.robot_velocity),
+            a(world.robot_yaw),
+            a(world.robot_yaw_rate),
+            a(world.applied_input),
+            np,
+        )
+        return np.asarray(broadcast), np.asarray(fields)

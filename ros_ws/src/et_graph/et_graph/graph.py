@@ -84,9 +84,10 @@ class GraphOptions:
     lockstep_timeout_s: float = 5.0
     """Lockstep: an agent silent this long (wall) is declared lost; well above the 1 s answer
     budget, so that only a dead agent, not a loaded machine, loses its robot."""
-    agent_env_script: str | None = None
-    """Run the agents in the environment this script sets up (scripts/robot_env.sh: the Python
-    3.12 robot profile, no torch) instead of this process's; the rest of the graph here."""
+    robot_env_script: str | None = None
+    """Run the robot side -- agents, servers, recorder -- in the environment this script sets
+    up (scripts/robot_env.sh: the Python 3.12 robot profile, no torch) instead of this
+    process's; the simulator (torch, pymunk) stays here."""
     max_restarts: int = 2
     """A server or agent process that dies is restarted up to this many times per run; then
     the run stops (every robot gets a zero command)."""
@@ -170,8 +171,8 @@ class Graph:
         self.num_agents = config.num_agents
         specs = node_specs(o, self.num_agents)
         agent_prefixes, agent_env = None, None
-        if o.agent_env_script:
-            agent_env = profile_env(o.agent_env_script)
+        if o.robot_env_script:
+            agent_env = profile_env(o.robot_env_script)
             for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID", "PYTHONUNBUFFERED"):
                 agent_env[key] = self.env[key]
             agent_env.pop("ROS_STATIC_PEERS", None)
@@ -183,9 +184,13 @@ class Graph:
             if spec.process.startswith("server"):
                 # A previous run's episode is not ours.
                 Path(spec.parameters["state_file"]).unlink(missing_ok=True)
+            robot_side = spec.package == "et_server"  # servers and the recorder
+            prefixes, env = (agent_prefixes, agent_env) if robot_side else (None, None)
             extra = o.extra_sim_params if spec.process == "sim" else []
             self.start_process(
-                spec.process, [executable(spec.package, spec.executable), *ros_args(spec), *extra]
+                spec.process,
+                [executable(spec.package, spec.executable, prefixes), *ros_args(spec), *extra],
+                env=env,
             )
         if o.agents_per_process <= 1:
             for spec in agents:

@@ -28,14 +28,14 @@ import torch
 
 from et_core.config import PushingConfig
 from et_core.envs.base import TaskEnv, episode_generator
-from et_core.geometry import to_frame, wrap_angle
-from et_core.layout import FieldLayout
+from et_core.geometry import to_frame
 from et_core.physics import (
     circle_circle_forces,
     circle_square_contact,
     integrate_payload,
     robot_drive,
 )
+from et_core.pushing_fields import BROADCAST_LABELS, FIELD_LAYOUT, broadcast_of, fields_of
 from et_core.randomization import (
     EpisodeDraw,
     answer_losses,
@@ -69,11 +69,8 @@ class PushingState(NamedTuple):
 class PushingEnv(TaskEnv):
     """B parallel pushing episodes."""
 
-    field_layout = FieldLayout(
-        names=("position", "velocity", "yaw", "angular_velocity", "u_v", "u_omega"),
-        sizes=(2, 2, 1, 1, 1, 1),
-    )
-    broadcast_labels = ("x", "y", "vx", "vy", "theta", "omega", "goal_x_b", "goal_y_b")
+    field_layout = FIELD_LAYOUT
+    broadcast_labels = BROADCAST_LABELS
 
     def __init__(
         self, config: PushingConfig, batch_size: int, compile: bool = False, **kwargs
@@ -338,44 +335,21 @@ class PushingEnv(TaskEnv):
     def broadcast(self, state: PushingState | None = None) -> torch.Tensor:
         """``(B, 8)`` b of ``state`` (the integrated state by default)."""
         st = self.physics_state() if state is None else state
-        c, s = torch.cos(st.yaw), torch.sin(st.yaw)
-        to_goal = self._goal_world - st.position
-        gx, gy = to_frame(to_goal[:, 0], to_goal[:, 1], c, s)
-        return torch.stack(
-            [
-                st.position[:, 0],
-                st.position[:, 1],
-                st.velocity[:, 0],
-                st.velocity[:, 1],
-                wrap_angle(st.yaw),
-                st.yaw_rate,
-                gx,
-                gy,
-            ],
-            dim=1,
-        )
+        return broadcast_of(st.position, st.velocity, st.yaw, st.yaw_rate, self._goal_world, torch)
 
     def agent_fields(self, state: PushingState | None = None) -> torch.Tensor:
         """``(B, N, 8)`` each robot's fields of ``state`` (the integrated state by default);
         the applied inputs are always the current ones (a robot knows what it applied)."""
         st = self.physics_state() if state is None else state
-        c, s = torch.cos(st.yaw)[:, None], torch.sin(st.yaw)[:, None]
-        rel = st.robot_position - st.position.unsqueeze(1)
-        px, py = to_frame(rel[..., 0], rel[..., 1], c, s)
-        vx, vy = to_frame(st.robot_velocity[..., 0], st.robot_velocity[..., 1], c, s)
-        yaw = wrap_angle(st.robot_yaw - st.yaw[:, None])
-        return torch.stack(
-            [
-                px,
-                py,
-                vx,
-                vy,
-                yaw,
-                st.robot_yaw_rate,
-                self.last_input[..., 0],
-                self.last_input[..., 1],
-            ],
-            dim=-1,
+        return fields_of(
+            st.position,
+            st.yaw,
+            st.robot_position,
+            st.robot_velocity,
+            st.robot_yaw,
+            st.robot_yaw_rate,
+            self.last_input,
+            torch,
         )
 
     def payload_position(self) -> torch.Tensor:
