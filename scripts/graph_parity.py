@@ -1,6 +1,7 @@
 """Parity of the ROS graph (lockstep) with the batched simulator's offline evaluation.
 
     python scripts/graph_parity.py --policy policies/pushing-event --episodes 50
+    python scripts/graph_parity.py --robot-profile   # agents, server, recorder on Python 3.12
 
 Runs the same seeded episodes through the graph and through ``et_core.evaluate``'s batched
 simulator and prints success rates, mean E and C, the largest per-episode |dE|, and whether the
@@ -45,6 +46,7 @@ def measure(
     mocap_rate: float = 40.0,
     seed_base: int = EVAL_SEED_BASE,
     log_dir: str | None = None,
+    robot_env_script: str | None = None,
 ) -> Parity:
     seeds = [seed_base + k for k in range(episodes)]
     config = load_task_config("pushing")
@@ -61,6 +63,7 @@ def measure(
             policy=policy_dir,
             mocap_rate_hz=mocap_rate,
             log_dir=log_dir or str(ROOT / "runs" / "parity" / "logs"),
+            robot_env_script=robot_env_script,
         )
     )
     reports = []
@@ -94,10 +97,18 @@ def main() -> int:
     parser.add_argument("--policy", default=str(ROOT / "policies" / "pushing-event"))
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--mocap-rate", type=float, default=40.0)
+    parser.add_argument(
+        "--robot-profile",
+        action="store_true",
+        help="run the robot side (agents, server) from the Python 3.12 robot profile "
+        "(bash scripts/bootstrap_robot.sh), the exported numpy policy, no torch",
+    )
     args = parser.parse_args()
-    p = measure(args.policy, args.episodes, args.mocap_rate)
+    script = str(ROOT / "scripts" / "robot_env.sh") if args.robot_profile else None
+    p = measure(args.policy, args.episodes, args.mocap_rate, robot_env_script=script)
+    where = "robot side on 3.12, numpy runtime" if args.robot_profile else "all on 3.11"
     print(
-        f"| {p.episodes} episodes | graph (lockstep, {args.mocap_rate:.0f} Hz mocap) "
+        f"| {p.episodes} episodes | graph (lockstep, {args.mocap_rate:.0f} Hz mocap, {where}) "
         "| batched sim, float64 (et_core.evaluate) | batched sim, float32 (training) |"
     )
     print("|---|---:|---:|---:|")
