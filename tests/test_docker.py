@@ -45,7 +45,7 @@ def test_the_robot_image_is_the_robot_profile():
         "-r requirements/robot.txt" in bootstrap and "-c requirements/lock-robot.txt" in bootstrap
     )
     profile = re.search(r"^PACKAGES=\(([^)]*)\)", bootstrap, re.MULTILINE).group(1).split()
-    built = re.search(r"--packages-select ([\w ]+?) \\$", robot, re.M).group(1).split()
+    built = re.search(r"--packages-select ([\w ]+?) \\$", robot, re.MULTILINE).group(1).split()
     assert built == profile
     for file in re.findall(r"COPY (requirements/\S+)", DOCKERFILE):
         assert (ROOT / file).is_file(), file

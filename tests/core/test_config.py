@@ -80,3 +80,18 @@ def test_overrides_shrink_the_real_config():
 def test_missing_file_is_reported(tmp_path):
     with pytest.raises(ConfigError, match="unknown task"):
         load_task_config(tmp_path / "nope.yaml")
+
+
+def test_the_task_registry_covers_every_task_schema():
+    from et_core.config import _SCHEMAS, TASK_NAMES
+    from et_core.envs import make_env
+    from et_core.heuristics import heuristic_for
+    from et_core.tasks import TASKS
+
+    assert set(TASKS) == set(TASK_NAMES) == set(_SCHEMAS)
+    for name, task in TASKS.items():
+        assert task.config_class is _SCHEMAS[name]
+        env = make_env(name, 2)
+        assert type(env) is task.env_class
+        actions = heuristic_for(env)(env.reset([0, 1]), env)
+        assert actions.shape == (2, env.num_agents, env.action_dim)

@@ -113,9 +113,9 @@ def pushing_heuristic(
 
 
 def heuristic_for(env: TaskEnv):
-    """The scripted controller of an env's task, as a ``(obs, env) -> actions`` policy."""
-    if isinstance(env, PushingEnv):
-        return lambda obs, e: pushing_heuristic(e)
-    if isinstance(env, TransportEnv):
-        return lambda obs, e: transport_heuristic(e)
-    raise TypeError(f"no heuristic for {type(env).__name__}")
+    """The scripted controller of an env's task (``et_core.tasks``), as an
+    ``(obs, env) -> actions`` policy."""
+    from et_core.tasks import task_named  # the registry imports this module
+
+    heuristic = task_named(env.config.task).heuristic
+    return lambda obs, e: heuristic(e)

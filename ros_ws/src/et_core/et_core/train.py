@@ -98,20 +98,12 @@ class TrainConfig:
     """Learning hyper-parameters."""
 
 
-_TASK_DEFAULTS: dict[str, dict[str, Any]] = {
-    "pushing": {"batch_size": 4096, "buffer_size": 2_000_000},
-    "transport": {"batch_size": 256, "buffer_size": 1_000_000},
-}
-
-
 def task_defaults(task: str) -> dict[str, Any]:
     """The paper's per-task batch and buffer sizes (Tables I-II) of task ``task`` (a config's
-    ``task`` key: every variant of a task shares them)."""
-    if task not in _TASK_DEFAULTS:
-        raise ValueError(
-            f"no trainer defaults for task {task!r}; known: {', '.join(_TASK_DEFAULTS)}"
-        )
-    return dict(_TASK_DEFAULTS[task])
+    ``task`` key: every variant of a task shares them), from the task registry."""
+    from et_core.tasks import task_named
+
+    return dict(task_named(task).trainer_defaults)
 
 
 def _git_commit() -> str:

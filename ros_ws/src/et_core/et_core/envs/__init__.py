@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from et_core.config import PushingConfig, TaskConfig, TransportConfig, load_task_config
+from et_core.config import TaskConfig, load_task_config
 from et_core.envs.base import StepResult, TaskEnv
 from et_core.envs.pushing import PushingEnv
 from et_core.envs.transport import TransportEnv
@@ -23,15 +23,17 @@ def make_env(
     ``compile=True`` compiles the pushing dynamics with ``torch.compile`` (faster at large B,
     about a minute to compile); transport has one integration step and runs eagerly.
     """
+    from et_core.tasks import task_named  # the registry imports the envs: not at the top
+
     if isinstance(config, str):
         config = load_task_config(config)
-    if isinstance(config, PushingConfig):
-        return PushingEnv(
-            config, batch_size, comm_mode=comm_mode, device=device, dtype=dtype, compile=compile
-        )
-    if isinstance(config, TransportConfig):
-        return TransportEnv(config, batch_size, comm_mode=comm_mode, device=device, dtype=dtype)
-    raise TypeError(f"not a task config: {type(config).__name__}")
+    task = task_named(getattr(config, "task", None))
+    if not isinstance(config, task.config_class):
+        raise TypeError(f"not a {task.name} config: {type(config).__name__}")
+    options = {"compile": compile} if "compile" in task.env_options else {}
+    return task.env_class(
+        config, batch_size, comm_mode=comm_mode, device=device, dtype=dtype, **options
+    )
 
 
 __all__ = ["PushingEnv", "StepResult", "TaskEnv", "TransportEnv", "make_env"]
