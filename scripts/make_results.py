@@ -30,6 +30,7 @@ from et_core.envs import make_env
 from et_core.evaluate import EVAL_SEED_BASE, EvalResult, evaluate
 from et_core.heuristics import heuristic_for
 from et_core.layout import low_period_steps, schedule_on
+from et_core.modes import comm_mode
 from et_core.policy import METADATA_FILE, PolicyError, load_policy
 from et_core.train import maddpg_cli_args
 
@@ -201,7 +202,7 @@ def schedule_cost(config: TaskConfig, mode: str) -> int:
     env = make_env(config, 1, comm_mode="none")
     steps = config.timing.episode_steps
     per_step = env.num_agents * env.num_agents * env.num_fields
-    if mode == "event":
+    if comm_mode(mode).learned:
         return 0  # learned, not a schedule
     return sum(schedule_on(mode, k, low_period_steps(config)) for k in range(steps)) * per_step
 
@@ -790,7 +791,10 @@ def main(argv: list[str] | None = None) -> int:
                 for m in cost_modes
             ],
             ["schedule (from the config)"]
-            + [str(schedule_cost(pushing, m)) if m != "event" else "learned" for m in cost_modes],
+            + [
+                "learned" if comm_mode(m).learned else str(schedule_cost(pushing, m))
+                for m in cost_modes
+            ],
         ],
     )
     lines += [

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from et_core.config import TaskConfig
 from et_core.layout import FieldLayout, assemble_observation, low_period_steps, schedule_on
+from et_core.modes import comm_mode
 
 
 @dataclass
@@ -54,7 +55,7 @@ class AgentLogic:
     def request_for(self, step: int) -> tuple[np.ndarray, np.ndarray]:
         """``(agent_mask (N,), field_mask (L,))`` to request for control step ``step``."""
         n, num_fields = self.config.num_agents, self.layout.num_fields
-        if self.mode == "event":
+        if comm_mode(self.mode).learned:
             if step == 0:
                 self.reset()
             return self.next_agents.copy(), self.next_fields.copy()

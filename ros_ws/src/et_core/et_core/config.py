@@ -17,12 +17,13 @@ from typing import Any, TypeVar
 
 import yaml
 
+from et_core.modes import COMM_MODES  # re-exported: the mode names, from the registry
+
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 TASK_NAMES = ("transport", "pushing")
 SHIPPED_CONFIGS = ("transport", "pushing", "pushing-dr")
 """Config names ``load_task_config`` finds in ``CONFIG_DIR``: a task's paper setting under the
 task's name, and variants (``pushing-dr``: domain randomization) whose YAML names the task."""
-COMM_MODES = ("event", "high", "low", "none")
 
 
 class ConfigError(ValueError):

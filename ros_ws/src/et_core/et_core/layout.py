@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from et_core.modes import comm_mode
+
 MASKED_VALUE = -1.0
 """Value of every dimension of a field that was not received (eq. 4)."""
 
@@ -49,7 +51,7 @@ def agent_decision(out: np.ndarray, metadata: dict) -> tuple[np.ndarray, np.ndar
     high = np.asarray(metadata["control_high"], dtype=np.float64)
     u = low + (out[:2] + 1.0) * 0.5 * (high - low)  # as et_core.networks.scale_control
     n, num_fields = metadata["num_agents"], len(metadata["fields"])
-    if metadata["comm_mode"] == "event":
+    if comm_mode(metadata["comm_mode"]).learned:
         return u, out[2 : 2 + n], out[2 + n : 2 + n + num_fields]
     return u, np.full(n, MASKED_VALUE), np.full(num_fields, MASKED_VALUE)
 
@@ -63,14 +65,8 @@ def schedule_on(mode: str, step: int, period_steps: int) -> bool:
     """Whether a fixed schedule exchanges everything at control ``step``: ``high`` every step,
     ``low`` at the steps whose start is a multiple of its period (t = 0 included), ``none`` (and
     ``event``, whose requests are learned) never. The one rule the simulator, the agent nodes
-    and the results page use."""
-    if mode == "high":
-        return True
-    if mode == "low":
-        return step % period_steps == 0
-    if mode in ("none", "event"):
-        return False
-    raise ValueError(f"unknown comm mode {mode!r}")
+    and the results page use (:mod:`et_core.modes`)."""
+    return comm_mode(mode).exchanges_at(step, period_steps)
 
 
 def assemble_observation(

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from et_core import modes
 from et_core.config import TaskConfig
 from et_core.envs import make_env
 from et_core.envs.base import TaskEnv
@@ -31,7 +32,7 @@ METADATA_FILE = "policy.json"
 
 def policy_action_dim(env: TaskEnv, comm_mode: str) -> int:
     """Actor output size: u (2) plus c (N) and d (L) when the policy chooses its communication."""
-    return env.action_dim if comm_mode == "event" else env.control_dim
+    return env.action_dim if modes.comm_mode(comm_mode).learned else env.control_dim
 
 
 # A loaded policy acts in float64. In float32 the same observation gives outputs that differ by
@@ -74,7 +75,9 @@ def layout_metadata(env: TaskEnv, comm_mode: str) -> dict[str, Any]:
         "fields": list(env.field_layout.names),
         "field_sizes": list(env.field_layout.sizes),
         "observation_layout": "[b, own fields (D), O_i (N x D, -1 where not received)]",
-        "action_layout": "[u (2), c (N), d (L)]" if comm_mode == "event" else "[u (2)]",
+        "action_layout": (
+            "[u (2), c (N), d (L)]" if modes.comm_mode(comm_mode).learned else "[u (2)]"
+        ),
         "control_low": low.tolist(),
         "control_high": high.tolist(),
     }

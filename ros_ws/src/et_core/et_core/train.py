@@ -35,6 +35,7 @@ from et_core.config import COMM_MODES, config_to_dict, load_task_config
 from et_core.envs import make_env
 from et_core.evaluate import TRAIN_SEED_STRIDE, VALIDATION_SEED_BASE, EvalResult, evaluate
 from et_core.maddpg import MADDPG, MADDPGConfig, ReplayBuffer
+from et_core.modes import comm_mode
 from et_core.policy import LoadedPolicy, policy_action_dim, save_policy, to_env_actions
 
 UPDATE_SEED_OFFSET = 1_000_003
@@ -160,7 +161,7 @@ class Trainer:
             env.control_dim,
             config.maddpg,
             request_cost=self.task_config.comm.penalty_lambda
-            if config.comm_mode == "event"
+            if comm_mode(config.comm_mode).learned
             else 0.0,
         )
         self.buffer = ReplayBuffer(

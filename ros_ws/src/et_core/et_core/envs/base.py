@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from et_core import modes
 from et_core.comm import (
     FieldLayout,
     comm_penalty,
@@ -25,7 +26,7 @@ from et_core.comm import (
     schedule_mask,
     step_cost,
 )
-from et_core.config import COMM_MODES, TaskConfig
+from et_core.config import TaskConfig
 from et_core.layout import low_period_steps
 from et_core.randomization import episode_generator
 
@@ -62,8 +63,7 @@ class TaskEnv:
         device: torch.device | str = "cpu",
         dtype: torch.dtype = torch.float32,
     ) -> None:
-        if comm_mode not in COMM_MODES:
-            raise ValueError(f"comm_mode must be one of {COMM_MODES}, got {comm_mode!r}")
+        self.mode = modes.comm_mode(comm_mode)  # a ValueError naming the modes otherwise
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size}")
         self.config = config
@@ -162,7 +162,7 @@ class TaskEnv:
         return self.observe()
 
     def _mask_for_step(self, step: int, actions: torch.Tensor | None) -> torch.Tensor:
-        if self.comm_mode == "event" and actions is not None:
+        if self.mode.learned and actions is not None:
             c, d = self.split_comm(actions)
             return receive_mask(c, d)
         return schedule_mask(
@@ -227,7 +227,7 @@ class TaskEnv:
         distance = torch.linalg.vector_norm(self.goal() - self.payload_position(), dim=-1)
         self.episode_performance -= distance
         reward = -distance.unsqueeze(1).expand(-1, self.num_agents)
-        if self.comm_mode == "event":
+        if self.mode.learned:
             c, d = self.split_comm(actions)
             reward = reward - self.config.comm.penalty_lambda * comm_penalty(c, d).to(self.dtype)
         self.requested_mask = self._mask_for_step(self.step_count, actions)
