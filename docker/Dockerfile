@@ -56,6 +56,12 @@ RUN apt-get update \
         build-essential \
         cmake \
     && rm -rf /var/lib/apt/lists/*
+# Shared by both images: the entrypoint, and a non-root user (et, 10001:10001) who owns /data,
+# the output (MCAP) volume.
+COPY docker/entrypoint.sh /usr/local/bin/et-entrypoint
+RUN chmod 0755 /usr/local/bin/et-entrypoint \
+    && useradd --create-home --uid 10001 --user-group et \
+    && install -d -o 10001 -g 10001 /data
 
 # --- 1.+2. virtual environment and the non-ROS Python packages (bootstrap.sh steps 1, 2) ---
 FROM ros-deps AS build
@@ -119,11 +125,6 @@ RUN source /opt/ros/jazzy/setup.bash \
 WORKDIR /ws
 COPY scripts scripts
 COPY policies policies
-COPY docker/entrypoint.sh /usr/local/bin/et-entrypoint
-# A non-root user (et, 10001:10001); /data, the output (MCAP) volume, is theirs.
-RUN chmod 0755 /usr/local/bin/et-entrypoint \
-    && useradd --create-home --uid 10001 --user-group et \
-    && install -d -o 10001 -g 10001 /data
 VOLUME ["/data"]
 USER 10001:10001
 ENTRYPOINT ["/usr/local/bin/et-entrypoint"]
@@ -156,10 +157,6 @@ RUN source /opt/ros/jazzy/setup.bash \
     && rm -rf log
 WORKDIR /ws
 COPY policies policies
-COPY docker/entrypoint.sh /usr/local/bin/et-entrypoint
-RUN chmod 0755 /usr/local/bin/et-entrypoint \
-    && useradd --create-home --uid 10001 --user-group et \
-    && install -d -o 10001 -g 10001 /data
 VOLUME ["/data"]
 USER 10001:10001
 ENTRYPOINT ["/usr/local/bin/et-entrypoint"]
