@@ -199,6 +199,27 @@ def test_checkpoint_reload_resume(tmp_path):
     assert json.loads((tmp_path / "policy" / "policy.json").read_text())["episodes"] == 16
 
 
+def test_checkpoint_from_before_a_new_learning_option_resumes(tmp_path):
+    """An option added to MADDPGConfig later (at its default) does not lock out older runs."""
+    Trainer(tiny_config(total_episodes=4), tmp_path).train(progress=False)
+    path = tmp_path / "checkpoint.pt"
+    state = torch.load(path, weights_only=False)
+    del state["train_config"]["maddpg"]["never_request_self"]  # as written before it existed
+    torch.save(state, path)
+    resumed = Trainer(tiny_config(total_episodes=8), tmp_path)
+    resumed.load_checkpoint(path)
+    assert resumed.episodes == 4
+    changed = Trainer(
+        tiny_config(
+            total_episodes=8,
+            maddpg=dataclasses.replace(resumed.config.maddpg, never_request_self=True),
+        ),
+        tmp_path / "other",
+    )
+    with pytest.raises(ValueError, match="maddpg"):
+        changed.load_checkpoint(path)
+
+
 def test_checkpoint_of_another_run_is_refused(tmp_path):
     Trainer(tiny_config(total_episodes=4), tmp_path).train(progress=False)
     other = Trainer(tiny_config(seed=1), tmp_path / "other")

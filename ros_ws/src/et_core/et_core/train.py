@@ -308,8 +308,14 @@ class Trainer:
             raise ValueError(
                 f"checkpoint {path} has no replay buffer (written by an older trainer)"
             )
-        saved = state["train_config"]
+        saved = dict(state["train_config"])
         current = dataclasses.asdict(self.config)
+        # A learning option added after the checkpoint was written was at its default then.
+        defaults = dataclasses.asdict(MADDPGConfig())
+        saved["maddpg"] = {
+            **{k: v for k, v in defaults.items() if k not in saved["maddpg"]},
+            **saved["maddpg"],
+        }
         for key in (
             "task",
             "comm_mode",
