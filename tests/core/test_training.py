@@ -707,3 +707,21 @@ def test_never_request_self_fixes_own_requests_off_everywhere(tmp_path):
         assert torch_c[agent] == -1.0 and rt_c[agent] == -1.0
         for a, b in ((torch_u, rt_u), (torch_c, rt_c), (torch_d, rt_d)):
             assert np.allclose(a, b, atol=1e-6)
+
+
+def test_select_by_return_keeps_the_cheaper_of_equally_successful_weights(tmp_path):
+    """policy-best: with select_by='return' a tie on success goes to the higher eq. (5) return
+    (the cheaper policy), with the default to the higher E."""
+    from et_core.evaluate import EvalResult
+
+    def result(e: float, ret: float) -> EvalResult:
+        return EvalResult(10, 1.0, (0.7, 1.0), e, 0.0, 0.1, ret)
+
+    for select_by, kept in (("performance", -70.0), ("return", -80.0)):
+        trainer = Trainer(tiny_config(select_by=select_by), tmp_path / select_by)
+        trainer._keep_if_best(result(-80.0, -85.0))  # costs little: return close to E
+        trainer._keep_if_best(result(-70.0, -95.0))  # transports better, pays more
+        best = json.loads((tmp_path / select_by / "policy-best" / "policy.json").read_text())
+        assert best["validation"]["mean_performance"] == kept
+    with pytest.raises(ValueError, match="select_by"):
+        Trainer(tiny_config(select_by="luck"), tmp_path / "bad")

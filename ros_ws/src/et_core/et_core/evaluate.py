@@ -38,6 +38,9 @@ class EvalResult:
     mean_comm_cost: float
     """Mean C (eq. 10) per episode."""
     mean_final_distance_m: float
+    mean_return: float = 0.0
+    """Mean undiscounted eq. (5) return per agent: E less lambda times the agent's requests
+    (event mode); E itself for the fixed schedules."""
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -61,7 +64,7 @@ def evaluate(
     dtype: torch.dtype = torch.float64,
 ) -> EvalResult:
     """Run ``episodes`` seeded episodes in batches and aggregate the paper's metrics."""
-    success, performance, cost, distance = [], [], [], []
+    success, performance, cost, distance, returns = [], [], [], [], []
     done = 0
     while done < episodes:
         b = min(batch_size, episodes - done)
@@ -73,6 +76,7 @@ def evaluate(
         performance.append(batch.performance)
         cost.append(batch.comm_cost)
         distance.append(batch.final_distance)
+        returns.append(batch.reward / env.num_agents)
         done += b
     s = torch.cat(success)
     wins = int(s.sum())
@@ -83,6 +87,7 @@ def evaluate(
         mean_performance=torch.cat(performance).mean().item(),
         mean_comm_cost=torch.cat(cost).double().mean().item(),
         mean_final_distance_m=torch.cat(distance).mean().item(),
+        mean_return=torch.cat(returns).mean().item(),
     )
 
 

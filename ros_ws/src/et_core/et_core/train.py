@@ -89,6 +89,10 @@ class TrainConfig:
     """Write checkpoint.pt this often."""
     stop_at_success: float = 0.0
     """Stop early once a periodic evaluation reaches this success rate (0: never)."""
+    select_by: str = "performance"
+    """Which validated weights ``policy-best/`` keeps among those of the highest success:
+    ``performance`` (the best E, eq. 9; the shipped recipes') or ``return`` (the best eq. (5)
+    return, which also weighs the requests' cost, so a cheaper policy wins a tie on success)."""
     threads: int = 2
     """torch intra-op threads."""
     compile_env: bool = False
@@ -134,6 +138,8 @@ class Trainer:
     """Owns the env, the learner, the replay buffer and the bookkeeping of one run."""
 
     def __init__(self, config: TrainConfig, out_dir: str | Path) -> None:
+        if config.select_by not in ("performance", "return"):
+            raise ValueError(f"select_by must be performance or return, got {config.select_by!r}")
         if config.comm_mode not in COMM_MODES:
             raise ValueError(f"comm_mode must be one of {COMM_MODES}, got {config.comm_mode!r}")
         self.config = config
@@ -271,7 +277,10 @@ class Trainer:
 
         DDPG-style learners oscillate; the best validated weights are what we ship, and their
         reported numbers come from the separate evaluation seeds."""
-        score = (result.success_rate, result.mean_performance)
+        second = (
+            result.mean_return if self.config.select_by == "return" else result.mean_performance
+        )
+        score = (result.success_rate, second)
         if self.best_score is None or score > self.best_score:
             self.best_score = score
             self.export_policy(result, directory="policy-best")
@@ -542,6 +551,7 @@ def build_config(args: argparse.Namespace) -> TrainConfig:
         eval_episodes=args.eval_episodes,
         checkpoint_every_episodes=args.checkpoint_every,
         stop_at_success=args.stop_at_success,
+        select_by=args.select_by,
         threads=args.threads,
         compile_env=args.compile_env,
         task_overrides=overrides,
@@ -581,6 +591,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--eval-episodes", type=int, default=d.eval_episodes)
     parser.add_argument("--checkpoint-every", type=int, default=d.checkpoint_every_episodes)
     parser.add_argument("--stop-at-success", type=float, default=d.stop_at_success)
+    parser.add_argument(
+        "--select-by", default=d.select_by, choices=("performance", "return"), help="policy-best"
+    )
     parser.add_argument("--threads", type=int, default=d.threads)
     parser.add_argument("--compile-env", action="store_true", default=d.compile_env)
     parser.add_argument(
