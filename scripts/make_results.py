@@ -251,6 +251,8 @@ def train_command(shipped: Shipped) -> tuple[str, list[str]]:
         args += ["--stop-at-success", str(train["stop_at_success"])]
     if train.get("compile_env"):
         args.append("--compile-env")
+    if train.get("penalty_warmup_episodes"):
+        args += ["--penalty-warmup-episodes", str(train["penalty_warmup_episodes"])]
     if train.get("select_by", "performance") != "performance":
         args += ["--select-by", str(train["select_by"])]
     if train.get("task_overrides"):

@@ -725,3 +725,34 @@ def test_select_by_return_keeps_the_cheaper_of_equally_successful_weights(tmp_pa
         assert best["validation"]["mean_performance"] == kept
     with pytest.raises(ValueError, match="select_by"):
         Trainer(tiny_config(select_by="luck"), tmp_path / "bad")
+
+
+def test_penalty_warmup_ramps_lambda_in_training_only(tmp_path):
+    """--penalty-warmup-episodes: lambda in the training reward (and the exact-cost learner's)
+    rises linearly from 0 to the task's; the task config, hence validation, keeps its value."""
+    config = tiny_config(
+        penalty_warmup_episodes=8,
+        maddpg=dataclasses.replace(
+            tiny_config().maddpg, comm_gate="binary", exact_request_cost=True
+        ),
+    )
+    trainer = Trainer(config, tmp_path)
+    full = trainer.task_config.comm.penalty_lambda
+    seen = []
+    for episodes in (0, 4, 8, 12):
+        trainer.episodes = episodes
+        trainer._set_penalty_lambda()
+        seen.append((trainer.env.penalty_lambda, trainer.learner.request_cost))
+    assert seen == [(0.0, 0.0), (full / 2, full / 2), (full, full), (full, full)]
+    # The reward pays the ramped lambda: with lambda 0 an all-requesting step costs nothing.
+    env = trainer.env
+    env.penalty_lambda = 0.0
+    env.reset(list(range(env.batch_size)))
+    everything = torch.ones(env.batch_size, env.num_agents, env.action_dim)
+    free = env.step(everything).reward
+    env.penalty_lambda = full
+    env.reset(list(range(env.batch_size)))
+    paid = env.step(everything).reward
+    requests = env.num_agents + env.num_fields
+    assert torch.allclose(free - paid, torch.full_like(free, full * requests))
+    assert trainer.task_config.comm.penalty_lambda == full

@@ -89,6 +89,12 @@ class TrainConfig:
     """Write checkpoint.pt this often."""
     stop_at_success: float = 0.0
     """Stop early once a periodic evaluation reaches this success rate (0: never)."""
+    penalty_warmup_episodes: int = 0
+    """Event mode: eq. (5)'s lambda in the training reward rises linearly from 0 to the task's
+    value over this many episodes (0: the task's value from the start), so the agents first
+    learn what communication buys, then what it costs. Validation and evaluation always use
+    the task's lambda. (With ``exact_request_cost`` the learner's known cost follows the same
+    ramp; transitions stored earlier carry their own lambda: a small bias while it rises.)"""
     select_by: str = "performance"
     """Which validated weights ``policy-best/`` keeps among those of the highest success:
     ``performance`` (the best E, eq. 9; the shipped recipes') or ``return`` (the best eq. (5)
@@ -192,11 +198,24 @@ class Trainer:
         self.best_score: tuple[float, float] | None = None
         self.losses: dict[str, float] = {"critic_loss": float("nan"), "actor_loss": float("nan")}
 
+    def penalty_lambda_now(self) -> float:
+        """lambda of eq. (5) for the episodes about to run (the warm-up's ramp, then the task's)."""
+        full = self.task_config.comm.penalty_lambda
+        warmup = self.config.penalty_warmup_episodes
+        return full if warmup <= 0 else full * min(1.0, self.episodes / warmup)
+
+    def _set_penalty_lambda(self) -> None:
+        lam = self.penalty_lambda_now()
+        self.env.penalty_lambda = lam
+        if self.config.maddpg.exact_request_cost and comm_mode(self.config.comm_mode).learned:
+            self.learner.request_cost = lam
+
     # ---- one batch of episodes -----------------------------------------------------------
     def run_batch(self) -> dict[str, float]:
         """Run ``num_envs`` episodes to the end, learning as they go; returns their metrics."""
         cfg, env = self.config, self.env
         seeds = [cfg.seed * TRAIN_SEED_STRIDE + self.episodes + b for b in range(cfg.num_envs)]
+        self._set_penalty_lambda()
         obs = env.reset(seeds)
         state, mask = env.full_state(), env.held_mask
         pending: deque = deque()  # the last n steps, not yet stored
@@ -552,6 +571,7 @@ def build_config(args: argparse.Namespace) -> TrainConfig:
         checkpoint_every_episodes=args.checkpoint_every,
         stop_at_success=args.stop_at_success,
         select_by=args.select_by,
+        penalty_warmup_episodes=args.penalty_warmup_episodes,
         threads=args.threads,
         compile_env=args.compile_env,
         task_overrides=overrides,
@@ -591,6 +611,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--eval-episodes", type=int, default=d.eval_episodes)
     parser.add_argument("--checkpoint-every", type=int, default=d.checkpoint_every_episodes)
     parser.add_argument("--stop-at-success", type=float, default=d.stop_at_success)
+    parser.add_argument("--penalty-warmup-episodes", type=int, default=d.penalty_warmup_episodes)
     parser.add_argument(
         "--select-by", default=d.select_by, choices=("performance", "return"), help="policy-best"
     )

@@ -77,6 +77,8 @@ class TaskEnv:
         self._dim_to_field = dim_to_field(self.field_layout, self.device)
         self.low_period_steps = low_period_steps(config)
         self.step_count = 0
+        self.penalty_lambda = config.comm.penalty_lambda
+        """lambda of eq. (5) in the reward (the config's; a trainer's warm-up may lower it)."""
         self._u_low, self._u_high = self.control_bounds()
         self._u_low = self._u_low.to(self.device, dtype)
         self._u_high = self._u_high.to(self.device, dtype)
@@ -229,7 +231,7 @@ class TaskEnv:
         reward = -distance.unsqueeze(1).expand(-1, self.num_agents)
         if self.mode.learned:
             c, d = self.split_comm(actions)
-            reward = reward - self.config.comm.penalty_lambda * comm_penalty(c, d).to(self.dtype)
+            reward = reward - self.penalty_lambda * comm_penalty(c, d).to(self.dtype)
         self.requested_mask = self._mask_for_step(self.step_count, actions)
         self.held_mask = self._deliver(self.requested_mask, self.step_count)
         done = self.step_count >= self.config.timing.episode_steps
