@@ -627,7 +627,9 @@ def test_every_recipe_is_a_valid_training_and_later_flags_win():
 
     for name in RECIPES:
         config = build_config(parse_args(["--recipe", name, "--out", "unused"]))
-        assert f"{config.task}-{config.comm_mode}" == name
+        # <task>-<mode>, or <task>-<mode>-<variant> for a config variant (pushing-dr).
+        task, *variant = config.task.split("-")
+        assert "-".join([task, config.comm_mode, *variant]) == name
     pushing = build_config(parse_args(["--recipe", "pushing-event", "--out", "x"]))
     assert pushing.maddpg.comm_gate == "binary" and pushing.maddpg.twin_critics
     assert pushing.num_envs != TrainConfig().num_envs  # the recipe's value, not the default
