@@ -758,3 +758,30 @@ def test_penalty_warmup_ramps_lambda_in_training_only(tmp_path):
     requests = env.num_agents + env.num_fields
     assert torch.allclose(free - paid, torch.full_like(free, full * requests))
     assert trainer.task_config.comm.penalty_lambda == full
+
+
+def test_request_logit_init_starts_the_team_informed():
+    """request_logit_init sets the initial bias of every c, d output (of the actor and its
+    target): with 3.0 about sigmoid(3) = 95% of the requests are sampled on, with the default
+    about half; the control outputs keep PyTorch's initialisation."""
+    from et_core.envs import make_env
+    from et_core.maddpg import MADDPG
+
+    env = make_env(load_task_config("pushing"), 256, comm_mode="event")
+    obs = env.reset(list(range(256)))
+    shares = {}
+    for init in (0.0, 3.0):
+        torch.manual_seed(0)
+        config = MADDPGConfig(comm_gate="binary", request_logit_init=init)
+        learner = MADDPG(3, env.obs_dim, env.state_dim, env.action_dim, 2, config)
+        actions = learner.act(obs, torch.Generator().manual_seed(0), explore=True)
+        shares[init] = (actions[..., 2:] > 0).float().mean().item()
+        bias = learner.target_actor.body.biases[-1]
+        if init:
+            assert torch.all(bias[..., 2:] == init)
+            assert torch.all(bias[..., :2].abs() < 1.0)
+    assert 0.3 < shares[0.0] < 0.7
+    assert shares[3.0] > 0.9
+    from et_core.train import parse_args  # the flag is generated from the field
+
+    assert parse_args(["--out", "o", "--request-logit-init", "3"]).request_logit_init == 3.0

@@ -93,6 +93,11 @@ class MADDPGConfig:
     """Event mode: each agent's request of its own fields is fixed off (``w_ii = 0``; it
     observes its own fields anyway, so such a request costs lambda and tells it nothing). The
     policy keeps the paper's form; only the pointless outputs are constant."""
+    request_logit_init: float = 0.0
+    """Event mode: the initial bias of every request output c, d of the actors (0: PyTorch's
+    default, about half the fields requested). A positive value starts the team informed
+    (``sigmoid(3) = 0.95`` of the fields requested, as a high-rate team), so the pushing is
+    learned with information before eq. (5)'s cost prunes the requests it does not need."""
     n_step: int = 1
     """Critic targets from n-step returns ``sum_k gamma^k r_{t+k} + gamma^n Q'(s_{t+n})``
     (truncated at the episode's end); 1 is the paper's one-step target."""
@@ -243,6 +248,9 @@ class MADDPG:
             control_dim,
         )
         self.actor = Actor(*actor_shape)
+        if config.request_logit_init and action_dim > control_dim:
+            with torch.no_grad():
+                self.actor.body.biases[-1][..., control_dim:] = config.request_logit_init
         self.critic = Critic(*critic_shape)
         self.target_actor = Actor(*actor_shape)
         self.target_critic = Critic(*critic_shape)
