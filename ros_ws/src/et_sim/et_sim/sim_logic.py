@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from et_core.config import PushingConfig
-from et_core.randomization import NO_FAILURE, draw_episode
+from et_core.randomization import NO_FAILURE, EpisodeDraw
 
 from et_sim.world import PushingWorld
 
@@ -49,9 +49,9 @@ class PushingSimulation:
             config.failure.enabled if failure_enabled is None else failure_enabled
         )
         """False: no robot ever fails (the node's ``failure:=disabled``)."""
-        self.draw = draw_episode(config, 0)
+        self.draw: EpisodeDraw | None = None
         """The episode's hidden parameters (which robot fails, when; its physics), drawn from
-        its seed as the batched simulator draws them."""
+        its seed as the batched simulator draws them; None before the first reset."""
         self.active = False
         self.episode = 0
         self.seed = 0
@@ -66,9 +66,10 @@ class PushingSimulation:
     @property
     def failure_step(self) -> int | None:
         """First control step of this episode's failure (None: no robot fails)."""
-        if not self.failure_enabled or self.draw.failed_robot == NO_FAILURE:
+        draw = self.draw
+        if draw is None or not self.failure_enabled or draw.failed_robot == NO_FAILURE:
             return None
-        return self.draw.failure_step
+        return draw.failure_step
 
     def reset(self, seed: int, episode: int, start_s: float) -> None:
         self.world.reset(seed)

@@ -27,7 +27,7 @@ import torch
 from et_core.config import PushingConfig
 from et_core.observation import WorldEstimate
 from et_core.physics import circle_circle_forces, circle_square_contact, robot_drive
-from et_core.randomization import draw_episode, episode_generator
+from et_core.randomization import EpisodeDraw, draw_episode, episode_generator
 
 CONTACT_MODELS = ("spring", "rigid")
 
@@ -64,8 +64,9 @@ class PushingWorld:
         self.applied_input = np.zeros((config.robots.count, 2))
         self.goal_m: tuple[float, float] = tuple(config.episode.goal_m)
         """The payload's goal [m]; the task's unless set otherwise."""
-        self.draw = draw_episode(config, 0)
-        """This episode's hidden parameters (robot starts, physics scales, failure)."""
+        self.draw: EpisodeDraw | None = None
+        """This episode's hidden parameters (robot starts, physics scales, failure); None
+        before the first :meth:`reset`."""
 
     # ---- construction ---------------------------------------------------------------------
     def reset(self, seed: int) -> None:

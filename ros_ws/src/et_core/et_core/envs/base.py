@@ -124,7 +124,13 @@ class TaskEnv:
             device=self.device,
             dtype=self.dtype,
         )
-        return torch.cat([self.broadcast(), self.agent_fields().flatten(1), time_fraction], dim=1)
+        broadcast, fields = self.measured_signals()
+        return torch.cat([broadcast, fields.flatten(1), time_fraction], dim=1)
+
+    def measured_signals(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(b (B, len(broadcast_labels)), fields (B, N, D))`` as the agents measure them:
+        the true ones unless a task models measurement (pushing's noise and latency)."""
+        return self.broadcast(), self.agent_fields()
 
     # ---- sizes ----------------------------------------------------------------------------
     @property

@@ -207,20 +207,9 @@ class PushingEnv(TaskEnv):
             delayed.robot_yaw_rate + rate[:, 1:, 2],
         )
 
-    def full_state(self) -> torch.Tensor:
-        if not self._measuring:
-            return super().full_state()
+    def measured_signals(self) -> tuple[torch.Tensor, torch.Tensor]:
         measured = self.measured_state()
-        time_fraction = torch.full(
-            (self.batch_size, 1),
-            self.step_count / self.config.timing.episode_steps,
-            device=self.device,
-            dtype=self.dtype,
-        )
-        return torch.cat(
-            [self.broadcast(measured), self.agent_fields(measured).flatten(1), time_fraction],
-            dim=1,
-        )
+        return self.broadcast(measured), self.agent_fields(measured)
 
     def failed_robots(self) -> torch.Tensor:
         """``(B,)`` the robot that fails in each episode (-1: none)."""
