@@ -339,3 +339,50 @@ def test_agent_default_node_names_are_unique_per_robot():
     argv = ["x", "--ros-args", "-p", "agent_index:=1", "-p", "robot_name:=turtle_a"]
     assert default_node_name(argv) == "et_agent_turtle_a"
     assert default_node_name(["agent_node"]) == "et_agent_robot_0"
+
+
+def test_step_cycle_decides_one_step_at_a_time():
+    """The agent's request/answer protocol without ROS: a re-sent broadcast of the step being
+    decided is ignored, of the step decided last is answered again, a new one starts a step;
+    the budget counts from the broadcast's arrival; an answer to another broadcast is late."""
+    from et_agent.agent_logic import BroadcastKind, PendingStep, StepCycle
+
+    cycle = StepCycle(budget_s=0.05)
+    masks = (np.array([True, False, True]), np.ones(8, dtype=bool))
+    first, second = object(), object()
+    assert cycle.classify(0, 0) is BroadcastKind.NEW
+    cycle.start(PendingStep(0, 0, 10.0, *masks, broadcast=first))
+    assert cycle.classify(0, 0) is BroadcastKind.DECIDING
+    assert cycle.is_pending(first) and not cycle.is_pending(second)
+    with pytest.raises(RuntimeError, match="still pending"):
+        cycle.start(PendingStep(0, 1, 10.0, *masks))
+    assert not cycle.overdue(10.04) and cycle.overdue(10.06)
+    taken = cycle.take()
+    assert taken.key == (0, 0) and taken.requested_count() == 16 and cycle.pending is None
+    assert cycle.classify(0, 0) is BroadcastKind.DECIDED
+    assert cycle.classify(0, 1) is BroadcastKind.NEW and cycle.classify(1, 0) is BroadcastKind.NEW
+    assert not cycle.overdue(99.0) and not cycle.is_pending(first)
+    with pytest.raises(RuntimeError, match="no step"):
+        cycle.take()
+
+
+def test_answer_decoding_counts_what_did_not_arrive():
+    """An accepted answer is reshaped to (N, D) / (N, L); a rejected or missing one reads -1
+    and received nothing, its error kept; missed = requested - received."""
+    from et_agent.agent_logic import Answer, PendingStep
+
+    n, d, num_fields = 3, 8, 8
+    pending = PendingStep(0, 4, 0.0, np.array([True, True, False]), np.ones(8, dtype=bool))
+    received = np.zeros((n, num_fields), dtype=bool)
+    received[1] = True  # agent 1's fields arrived, agent 0's were lost
+    values = np.full((n, d), -1.0)
+    values[1] = np.arange(d)
+    answer = Answer.decode(True, values.ravel(), received.ravel(), np.ones(d), "", (n, d, 8))
+    assert answer.error is None and np.array_equal(answer.others, values)
+    assert answer.received.shape == (n, num_fields) and answer.own.shape == (d,)
+    assert answer.missed_fields(pending) == 8
+    rejected = Answer.decode(False, [], [], [], "requester 7 unknown", (n, d, num_fields))
+    assert rejected.error == "requester 7 unknown" and rejected.own is None
+    assert np.all(rejected.others == -1.0) and not rejected.received.any()
+    assert rejected.missed_fields(pending) == 16
+    assert Answer.none(n, d, num_fields).missed_fields(pending) == 16

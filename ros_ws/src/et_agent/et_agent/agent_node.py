@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import itertools
 import sys
-from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import rclpy
@@ -34,30 +32,8 @@ from rclpy.qos import qos_profile_sensor_data
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
-from et_agent.agent_logic import AgentLogic
+from et_agent.agent_logic import AgentLogic, Answer, BroadcastKind, PendingStep, StepCycle
 from et_agent.safety import SafetyConfig, SafetyLayer
-
-
-@dataclass
-class PendingStep:
-    """The step being decided: its broadcast, the field request and, once sent, its answer."""
-
-    broadcast: PayloadBroadcast
-    request: RequestFields.Request
-    received_at_s: float
-    """Steady-clock time the broadcast arrived (the answer budget counts from here)."""
-    agent_mask: np.ndarray
-    """``(N,)`` bool: the agents whose fields were requested (w_i)."""
-    field_mask: np.ndarray
-    """``(L,)`` bool: the fields requested (z_i)."""
-    future: Any = None
-    """The service call's future once sent (None while the field server is not available)."""
-
-    @property
-    def key(self) -> tuple[int, int]:
-        """``(episode, step)`` of the broadcast."""
-        return (self.broadcast.episode, self.broadcast.step)
-
 
 # Every parameter, described (et_ros.params): read once at start-up, so all are read-only;
 # rclpy refuses a value outside a (low, high) range at declaration, so no bound is rechecked.
@@ -112,7 +88,7 @@ class AgentNode(Node):
         super().__init__(name, namespace=namespace, parameter_overrides=overrides or [])
         p = described(self, PARAMETERS)
         self.index = int(p("agent_index", 0).value)
-        self.request_budget_s = float(p("request_budget_s", 0.05).value)
+        self.cycle = StepCycle(float(p("request_budget_s", 0.05).value))
         self.config = load_task_config(p("task", "pushing").value)
         policy_dir = p("policy", "").value
         if not policy_dir:
@@ -142,8 +118,6 @@ class AgentNode(Node):
         self.create_subscription(PayloadBroadcast, "et/broadcast", self.on_broadcast, RELIABLE)
         self.last_broadcast_s: float | None = None
         self.last_own = np.full(self.num_dims, MASKED_VALUE)
-        self.pending: PendingStep | None = None
-        self.last_decided: tuple[int, int] | None = None
         self.last_step_msg: AgentStep | None = None
         self.create_timer(0.005, self.check_pending, clock=self.steady)
         self.create_timer(0.1, self.watchdog, clock=self.steady)
@@ -228,16 +202,16 @@ class AgentNode(Node):
         return self.steady.now().nanoseconds * 1e-9
 
     def on_broadcast(self, msg: PayloadBroadcast) -> None:
-        key = (msg.episode, msg.step)
-        if key == self.last_decided:
+        kind = self.cycle.classify(msg.episode, msg.step)
+        if kind is BroadcastKind.DECIDED:
             # Re-sent because the simulator still waits: our decision may have been lost (a
             # writer not yet matched to the simulator's reader). Send the same one again.
             if self.last_step_msg is not None:
                 self.step_pub.publish(self.last_step_msg)
             return
-        if self.pending is not None and key == self.pending.key:
+        if kind is BroadcastKind.DECIDING:
             return  # the server re-sent the step we are deciding
-        if self.pending is not None:
+        if self.cycle.pending is not None:
             self.finish(answer=None)  # a new step arrived first: act on what we have
         self.last_broadcast_s = self.now_s()
         if self.safety is not None:
@@ -249,7 +223,9 @@ class AgentNode(Node):
             agent_mask=agent_mask.tolist(),
             field_mask=field_mask.tolist(),
         )
-        self.pending = PendingStep(msg, request, self.now_s(), agent_mask, field_mask)
+        self.cycle.start(
+            PendingStep(msg.episode, msg.step, self.now_s(), agent_mask, field_mask, msg, request)
+        )
         self.send_pending_request()
 
     def send_pending_request(self) -> None:
@@ -257,48 +233,55 @@ class AgentNode(Node):
         timer retries within the answer budget: right after start-up it may not be yet)."""
         if not self.client.service_is_ready():
             return
-        pending = self.pending
+        pending = self.cycle.pending
         pending.future = self.client.call_async(pending.request)
         pending.future.add_done_callback(lambda f, m=pending.broadcast: self.on_answer(m, f))
 
     def on_answer(self, msg: PayloadBroadcast, future) -> None:
-        if self.pending is None or self.pending.broadcast is not msg:
+        if not self.cycle.is_pending(msg):
             return  # too late: the step was already decided without it
         self.finish(answer=future.result())
 
     def check_pending(self) -> None:
-        if self.pending is None:
+        pending = self.cycle.pending
+        if pending is None:
             return
-        if self.now_s() - self.pending.received_at_s > self.request_budget_s:
-            sent = self.pending.future is not None
+        if self.cycle.overdue(self.now_s()):
+            sent = pending.future is not None
             self.get_logger().warning(
-                f"step {self.pending.broadcast.step}: "
+                f"step {pending.step}: "
                 + ("no answer" if sent else "field server not available")
-                + f" within {self.request_budget_s * 1e3:.0f} ms",
+                + f" within {self.cycle.budget_s * 1e3:.0f} ms",
                 throttle_duration_sec=1.0,
             )
             self.finish(answer=None)
-        elif self.pending.future is None:
+        elif pending.future is None:
             self.send_pending_request()
 
-    def finish(self, answer) -> None:
-        pending, self.pending = self.pending, None
-        msg, received_at = pending.broadcast, pending.received_at_s
-        agent_mask, field_mask = pending.agent_mask, pending.field_mask
-        self.last_decided = (msg.episode, msg.step)
-        n, d, num_fields = self.config.num_agents, self.num_dims, self.num_fields
-        others = np.full((n, d), MASKED_VALUE)
-        received = np.zeros((n, num_fields), dtype=bool)
-        if answer is not None and self.safety is not None:
-            self.safety.on_answer(self.now_s())
-        if answer is not None and answer.accepted:
-            others = np.asarray(answer.values, dtype=float).reshape(n, d)
-            received = np.asarray(answer.received, dtype=bool).reshape(n, num_fields)
-            self.last_own = np.asarray(answer.own_values, dtype=float)
-        elif answer is not None:
-            self.get_logger().warning(f"step {msg.step}: request rejected: {answer.error}")
-        missed = int((agent_mask[:, None] & field_mask[None, :]).sum() - received.sum())
-        decision = self.logic.decide(np.asarray(msg.values), self.last_own, others, received)
+    def finish(self, answer: RequestFields.Response | None) -> None:
+        pending = self.cycle.take()
+        shape = (self.config.num_agents, self.num_dims, self.num_fields)
+        if answer is None:
+            decoded = Answer.none(*shape)
+        else:
+            if self.safety is not None:
+                self.safety.on_answer(self.now_s())
+            decoded = Answer.decode(
+                answer.accepted,
+                answer.values,
+                answer.received,
+                answer.own_values,
+                answer.error,
+                shape,
+            )
+            if decoded.error is not None:
+                self.get_logger().warning(f"step {pending.step}: request rejected: {decoded.error}")
+        if decoded.own is not None:
+            self.last_own = decoded.own
+        msg = pending.broadcast
+        decision = self.logic.decide(
+            np.asarray(msg.values), self.last_own, decoded.others, decoded.received
+        )
         self.publish_command(decision.u)
         self.stopped = False
         step = AgentStep(
@@ -308,8 +291,8 @@ class AgentNode(Node):
             control=decision.u.tolist(),
             comm_agents=decision.c.tolist(),
             comm_fields=decision.d.tolist(),
-            latency_ms=(self.now_s() - received_at) * 1e3,
-            missed_fields=max(missed, 0),
+            latency_ms=(self.now_s() - pending.received_at_s) * 1e3,
+            missed_fields=decoded.missed_fields(pending),
         )
         step.header = msg.header
         self.step_pub.publish(step)
