@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import importlib.util
 import json
 import shutil
 import subprocess
@@ -17,7 +16,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from et_core import plots
+from et_core import plots, results
 from et_core.config import load_task_config
 from et_core.maddpg import MADDPGConfig
 from et_core.policy import PolicyError, load_policy
@@ -406,22 +405,13 @@ def test_policy_task_config_is_the_recorded_one(tiny_runs):
 
 # ---- the results page ----------------------------------------------------------------------
 def test_make_results_smoke(tiny_runs, tmp_path):
-    spec = importlib.util.spec_from_file_location(
-        "make_results", ROOT / "scripts" / "make_results.py"
-    )
-    make_results = importlib.util.module_from_spec(spec)
-    sys.modules["make_results"] = make_results  # dataclasses look their module up
-    try:
-        spec.loader.exec_module(make_results)
-    finally:
-        del sys.modules["make_results"]
     policies = tmp_path / "policies"
     shutil.copytree(tiny_runs["transport-event-s0"] / "policy", policies / "transport-event")
     shutil.copy(tiny_runs["transport-event-s0"] / "log.csv", policies / "transport-event")
     out = tmp_path / "docs" / "results.md"
     argv = ["--episodes", "4", "--trajectory-episodes", "3", "--policies", str(policies)]
     argv += ["--runs", str(tmp_path / "no-runs"), "--out", str(out)]
-    assert make_results.main(argv) == 0
+    assert results.main(argv, root=ROOT) == 0
     page = out.read_text()
     assert "| 0.99 | 0.87 | 0.84 | 0.99 |" in page  # the paper's Table III
     assert "`transport-high`, `pushing-event`" in page  # missing ones are listed

@@ -386,3 +386,90 @@ def test_answer_decoding_counts_what_did_not_arrive():
     assert np.all(rejected.others == -1.0) and not rejected.received.any()
     assert rejected.missed_fields(pending) == 16
     assert Answer.none(n, d, num_fields).missed_fields(pending) == 16
+
+
+def test_lockstep_barrier_waits_for_every_live_agent(pushing):
+    """The simulator's lockstep rule without ROS: a step advances once every live agent has
+    answered it; late and malformed answers are ignored; a silent agent declared lost no
+    longer holds the team up, its robot gets zero, and it is back when it answers again."""
+    from et_sim.sim_logic import AckOutcome, LockstepBarrier
+
+    sim = PushingSimulation(pushing)
+    sim.reset(seed=0, episode=3, start_s=0.0)
+    barrier = LockstepBarrier(sim)
+    assert barrier.accept(3, 0, 0, [0.1, 0.2]) is AckOutcome.ACCEPTED
+    assert barrier.accept(2, 0, 1, [0.1, 0.2]) is AckOutcome.LATE
+    assert barrier.accept(3, 1, 1, [0.1, 0.2]) is AckOutcome.LATE
+    assert barrier.accept(3, 0, 5, [0.1, 0.2]) is AckOutcome.MALFORMED
+    assert barrier.accept(3, 0, 1, [0.1]) is AckOutcome.MALFORMED
+    assert barrier.missing() == {1, 2} and not barrier.complete()
+    assert barrier.accept(3, 0, 1, [0.3, 0.0]) is AckOutcome.ACCEPTED
+    assert barrier.declare_lost() == {2} and sim.lost == {2} and barrier.complete()
+    assert np.array_equal(barrier.commands(), [[0.1, 0.2], [0.3, 0.0], [0.0, 0.0]])
+    barrier.clear()
+    assert barrier.missing() == {0, 1}
+    assert barrier.accept(3, 0, 2, [0.0, 0.1]) is AckOutcome.BACK and sim.lost == set()
+
+
+def test_realtime_commands_go_to_zero_when_stale():
+    """Real time: the newest command of each robot, zero when older than the bound or never
+    received (steady-clock seconds)."""
+    from et_sim.sim_logic import fresh_commands
+
+    commands = np.array([[0.2, 0.1], [0.3, -0.1], [0.4, 0.0]])
+    u = fresh_commands(commands, [9.8, 9.4, None], now_s=10.0, stale_after_s=0.5)
+    assert np.array_equal(u, [[0.2, 0.1], [0.0, 0.0], [0.0, 0.0]])
+    assert commands[1, 0] == 0.3  # the held commands are not changed
+
+
+def test_freeze_trigger_waits_for_the_step_or_its_timeout(pushing):
+    """The server's step protocol without ROS: a new tick is armed, a re-sent one of the
+    pending step is nothing new, one of the frozen step is re-broadcast, another episode's is
+    ignored; the snapshot freezes when the data is ready or after the timeout."""
+    from types import SimpleNamespace
+
+    from et_server.server_logic import FreezeTrigger, TickKind, inputs_ready
+
+    server = ObservationServer(pushing, BODIES)
+    server.reset(2)
+    trigger = FreezeTrigger(timeout_s=0.5)
+    assert trigger.classify(server, 1, 0) is TickKind.OTHER_EPISODE
+    assert trigger.classify(server, 2, 0) is TickKind.NEW
+    assert not trigger.due(0.0, ready=True)  # nothing armed
+    trigger.arm(SimpleNamespace(step=0), now_s=10.0)
+    assert trigger.classify(server, 2, 0) is TickKind.PENDING
+    assert not trigger.due(10.4, ready=False) and trigger.due(10.4, ready=True)
+    assert trigger.due(10.5, ready=False) and trigger.waited_s(10.5) == 0.5
+    trigger.clear()
+    server.snapshot = Snapshot(2, 0, 0.0, np.zeros(8), np.zeros((3, 8)), [])
+    assert trigger.classify(server, 2, 0) is TickKind.FROZEN
+    assert trigger.classify(server, 2, 1) is TickKind.NEW
+    assert inputs_ready([1.0, 1.0 - 1e-7, 2.0], 1.0)
+    assert not inputs_ready([1.0, None, 2.0], 1.0) and not inputs_ready([0.99, 1.0, 1.0], 1.0)
+
+
+def test_resend_until_every_agent_asked_and_server_state_round_trip(pushing, tmp_path):
+    """The broadcast is re-sent while an agent has not asked for its step; a restarted
+    server resumes the episode, ledger and goal it saved; a broken state file is one error."""
+    from et_server.server_logic import CostLedger, ServerState, resend_due
+
+    server = ObservationServer(pushing, BODIES)
+    server.reset(5)
+    server.answered |= {(0, 3), (1, 3), (2, 2)}
+    assert resend_due(server, 3, now_s=1.3, sent_s=1.0, resend_after_s=0.2)
+    assert not resend_due(server, 3, now_s=1.1, sent_s=1.0, resend_after_s=0.2)
+    server.answered.add((2, 3))
+    assert not resend_due(server, 3, now_s=9.0, sent_s=1.0, resend_after_s=0.2)
+    server.ledger = CostLedger(24, {0: 16, 1: 8})
+    server.builder.set_goal(2.2, 0.1)
+    path = str(tmp_path / "state.json")
+    ServerState.of(server).save(path)
+    restarted = ObservationServer(pushing, BODIES)
+    state = ServerState.load(path)
+    assert state.episode == 5 and state.goal_m == (2.2, 0.1)
+    state.restore(restarted)
+    assert restarted.episode == 5 and restarted.ledger == CostLedger(24, {0: 16, 1: 8})
+    assert restarted.builder.goal_m == (2.2, 0.1)
+    (tmp_path / "broken.json").write_text('{"episode": 5}')
+    with pytest.raises(ValueError, match="cannot resume from .*broken.json"):
+        ServerState.load(str(tmp_path / "broken.json"))

@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
-import itertools
 import json
 import subprocess
 import time
@@ -31,6 +30,7 @@ from typing import Any
 import torch
 from tqdm import tqdm
 
+from et_core.cli import add_dataclass_flags
 from et_core.config import COMM_MODES, config_to_dict, load_task_config
 from et_core.envs import make_env
 from et_core.evaluate import TRAIN_SEED_STRIDE, VALIDATION_SEED_BASE, EvalResult, evaluate
@@ -509,42 +509,6 @@ def maddpg_cli_args(maddpg: dict[str, Any]) -> list[str]:
     return args
 
 
-def _add_maddpg_flags(parser: argparse.ArgumentParser) -> None:
-    """One flag per MADDPGConfig field; unset flags keep the task's default (``task_defaults``)
-    or the dataclass default."""
-    docs = _field_docs(MADDPGConfig)
-    group = parser.add_argument_group("learning (MADDPGConfig)")
-    for f in dataclasses.fields(MADDPGConfig):
-        flag = "--" + f.name.replace("_", "-")
-        help_text = f"{docs.get(f.name, '')} (default {f.default})".replace("%", "%%")
-        if isinstance(f.default, bool):
-            group.add_argument(
-                flag, action=argparse.BooleanOptionalAction, default=None, help=help_text
-            )
-        else:
-            group.add_argument(flag, type=type(f.default), default=None, help=help_text)
-
-
-def _field_docs(cls: type) -> dict[str, str]:
-    """Field docstrings (the string literal after each field) of a dataclass, by name."""
-    import ast
-    import inspect
-
-    tree = ast.parse(inspect.getsource(cls))
-    body = tree.body[0].body  # type: ignore[attr-defined]
-    docs = {}
-    for node, following in itertools.pairwise(body):
-        if (
-            isinstance(node, ast.AnnAssign)
-            and isinstance(node.target, ast.Name)
-            and isinstance(following, ast.Expr)
-            and isinstance(following.value, ast.Constant)
-            and isinstance(following.value.value, str)
-        ):
-            docs[node.target.id] = " ".join(following.value.value.split())
-    return docs
-
-
 def build_config(args: argparse.Namespace) -> TrainConfig:
     maddpg_kwargs = task_defaults(load_task_config(args.task).task)
     for name in MADDPG_CLI_FLAGS:
@@ -620,7 +584,13 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument(
         "--task-overrides", default="", help='JSON, e.g. {"timing.episode_steps": 10}'
     )
-    _add_maddpg_flags(parser)
+    # One flag per MADDPGConfig field; unset flags (None) keep the task's default
+    # (``task_defaults``) or the dataclass default, see build_config.
+    add_dataclass_flags(
+        parser.add_argument_group("learning (MADDPGConfig)"),
+        MADDPGConfig,
+        defaults_from_dataclass=False,
+    )
     parser.add_argument("--no-progress", action="store_true")
     return parser.parse_args(rest)
 

@@ -8,8 +8,12 @@ communication cost of eq. (10). Time is always passed in (seconds of the node cl
 
 from __future__ import annotations
 
+import json
 import math
+import os
 from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any
 
 import numpy as np
 from et_core.config import PushingConfig
@@ -308,3 +312,113 @@ class ObservationServer:
             snap.fields[requester].copy(),
             fields_returned,
         )
+
+
+# ---- the step protocol around the server -------------------------------------------------
+class TickKind(Enum):
+    """What a simulator tick is to the server (:meth:`FreezeTrigger.classify`)."""
+
+    OTHER_EPISODE = "other episode"
+    """Not the running episode: ignored."""
+    FROZEN = "frozen"
+    """A re-sent tick of the step already frozen: pass its broadcast on again."""
+    PENDING = "pending"
+    """The step waiting to be frozen: nothing to do."""
+    NEW = "new"
+    """A new step: wait for its poses and inputs, then freeze it."""
+
+
+def inputs_ready(applied_stamps: list[float | None], stamp_s: float) -> bool:
+    """Every robot's applied input up to the step's time ``stamp_s`` has arrived (stamps in
+    seconds; 0.5 us of slack for the stamps' nanosecond rounding)."""
+    return all(s is not None and s >= stamp_s - 5e-7 for s in applied_stamps)
+
+
+class FreezeTrigger:
+    """When control step k's snapshot is frozen: once its poses and applied inputs are in, or
+    after ``timeout_s`` of steady time without them (then stale bodies are reported)."""
+
+    def __init__(self, timeout_s: float) -> None:
+        self.timeout_s = timeout_s
+        self.tick: Any = None
+        """The pending step's tick (the node's message; None: nothing to freeze)."""
+        self.since_s = 0.0
+        """Steady time the pending tick arrived [s]."""
+
+    def classify(self, server: ObservationServer, episode: int, step: int) -> TickKind:
+        if episode != server.episode:
+            return TickKind.OTHER_EPISODE
+        snap = server.snapshot
+        if snap is not None and snap.step == step:
+            return TickKind.FROZEN
+        if self.tick is not None and self.tick.step == step:
+            return TickKind.PENDING
+        return TickKind.NEW
+
+    def arm(self, tick: Any, now_s: float) -> None:
+        """Wait for ``tick``'s step (it has ``.step``) from ``now_s`` on."""
+        self.tick, self.since_s = tick, now_s
+
+    def clear(self) -> None:
+        self.tick = None
+
+    def waited_s(self, now_s: float) -> float:
+        return now_s - self.since_s
+
+    def due(self, now_s: float, ready: bool) -> bool:
+        """Freeze now: the step's data is ``ready``, or the timeout ran out."""
+        return self.tick is not None and (ready or self.waited_s(now_s) >= self.timeout_s)
+
+
+def resend_due(
+    server: ObservationServer, step: int, now_s: float, sent_s: float, resend_after_s: float
+) -> bool:
+    """Re-send step ``step``'s broadcast: some agent has not asked for it ``resend_after_s``
+    after it was last sent (a late-matched subscription or a lost message must not cost an
+    agent its step)."""
+    asked = {agent for agent, answered_step in server.answered if answered_step == step}
+    return len(asked) < server.config.num_agents and now_s - sent_s > resend_after_s
+
+
+@dataclass
+class ServerState:
+    """What a restarted server needs to resume its episode: the episode, its cost ledger and
+    the goal (None: the task's)."""
+
+    episode: int
+    ledger: CostLedger
+    goal_m: tuple[float, float] | None = None
+
+    @classmethod
+    def of(cls, server: ObservationServer) -> ServerState:
+        return cls(server.episode, server.ledger, server.builder.goal_m)
+
+    def save(self, path: str) -> None:
+        """Written atomically (a temporary file renamed): a crash never leaves half a file."""
+        state = {"episode": self.episode, "ledger": self.ledger.to_dict(), "goal_m": self.goal_m}
+        tmp = f"{path}.tmp"
+        with open(tmp, "w") as stream:
+            json.dump(state, stream)
+        os.replace(tmp, path)
+
+    @classmethod
+    def load(cls, path: str) -> ServerState:
+        """The state in ``path``; ValueError (naming the file) when it cannot be read."""
+        try:
+            with open(path) as stream:
+                state = json.load(stream)
+            goal = state.get("goal_m")
+            return cls(
+                int(state["episode"]),
+                CostLedger.from_dict(state["ledger"]),
+                None if goal is None else (float(goal[0]), float(goal[1])),
+            )
+        except (OSError, ValueError, KeyError, TypeError, IndexError) as error:
+            raise ValueError(f"cannot resume from {path}: {error}") from error
+
+    def restore(self, server: ObservationServer) -> None:
+        """Resume this episode on ``server`` (reset to it, with the ledger and goal)."""
+        server.reset(self.episode)
+        server.ledger = self.ledger
+        if self.goal_m is not None:
+            server.builder.set_goal(*self.goal_m)

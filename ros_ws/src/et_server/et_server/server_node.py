@@ -13,7 +13,6 @@ second per body and reason, and published on ``/diagnostics`` (1 Hz).
 
 from __future__ import annotations
 
-import json
 import math
 import os
 
@@ -32,7 +31,14 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
-from et_server.server_logic import CostLedger, ObservationServer
+from et_server.server_logic import (
+    FreezeTrigger,
+    ObservationServer,
+    ServerState,
+    TickKind,
+    inputs_ready,
+    resend_due,
+)
 
 # A deep request queue: a burst on one agent's service is answered (or refused) rather than
 # dropped by DDS before the server sees it.
@@ -107,7 +113,7 @@ class ServerNode(Node):
         self.robot_names = list(p("robot_names", [f"robot_{i}" for i in range(n)]).value)
         payload = p("payload_name", "payload").value
         applied_topic = p("applied_input_topic", "applied_cmd_vel").value
-        self.snapshot_timeout_s = float(p("snapshot_timeout_s", 0.5).value)
+        self.freeze_trigger = FreezeTrigger(float(p("snapshot_timeout_s", 0.5).value))
         # A team's mocap poses are shifted by its origin in a shared world; its policy works in
         # the team frame.
         self.origin_y_m = float(p("origin_y_m", 0.0).value)
@@ -189,8 +195,6 @@ class ServerNode(Node):
         self.create_service(ResetEpisode, "et/server/reset", self.on_reset)
         self.create_service(SetGoal, "et/server/set_goal", self.on_set_goal)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.pending: StepTick | None = None
-        self.pending_since = 0.0
         self.create_timer(0.01, self.try_freeze, clock=self.steady)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.reported_rejections: dict[str, int] = {}
@@ -213,23 +217,14 @@ class ServerNode(Node):
             return
         tick = StepTick(episode=self.logic.episode, step=self.timer_step)
         tick.header.stamp = self.get_clock().now().to_msg()
-        self.pending, self.pending_since = tick, self.steady.now().nanoseconds * 1e-9
+        self.freeze_trigger.arm(tick, self.steady_s())
         self.timer_step += 1
         self.try_freeze()
 
     def save_state(self) -> None:
-        """The episode and its ledger (and goal), atomically: a crash never leaves half a file."""
-        if not self.state_file:
-            return
-        state = {
-            "episode": self.logic.episode,
-            "ledger": self.logic.ledger.to_dict(),
-            "goal_m": self.logic.builder.goal_m,
-        }
-        tmp = f"{self.state_file}.tmp"
-        with open(tmp, "w") as stream:
-            json.dump(state, stream)
-        os.replace(tmp, self.state_file)
+        """The episode, its ledger and goal, for a restart (atomically)."""
+        if self.state_file:
+            ServerState.of(self.logic).save(self.state_file)
 
     def resume_episode(self, episode: int, step: int) -> bool:
         """A server (re)started mid-episode: take the running episode from the simulator's
@@ -238,22 +233,17 @@ class ServerNode(Node):
         if self.was_reset or not self.state_file or not os.path.exists(self.state_file):
             return False
         try:
-            with open(self.state_file) as stream:
-                state = json.load(stream)
-            ledger = CostLedger.from_dict(state["ledger"])
-        except (OSError, ValueError, KeyError, TypeError) as error:
-            self.get_logger().error(f"cannot resume from {self.state_file}: {error}")
+            state = ServerState.load(self.state_file)
+        except ValueError as error:
+            self.get_logger().error(str(error))
             return False
-        if int(state["episode"]) != episode:
+        if state.episode != episode:
             return False
-        self.logic.reset(episode)
-        self.logic.ledger = ledger
-        if state.get("goal_m") is not None:
-            self.logic.builder.set_goal(*state["goal_m"])
+        state.restore(self.logic)
         self.was_reset = True
         self.get_logger().warning(
-            f"resumed episode {episode} at step {step} with its ledger (C = {ledger.episode_cost} "
-            f"so far) from {self.state_file}"
+            f"resumed episode {episode} at step {step} with its ledger "
+            f"(C = {state.ledger.episode_cost} so far) from {self.state_file}"
         )
         return True
 
@@ -264,7 +254,7 @@ class ServerNode(Node):
             # Keep the robots' last poses: a real mocap stream does not restart with an episode.
             self.timer_step = 0
         self.applied_stamp = [None] * self.config.num_agents
-        self.pending = None
+        self.freeze_trigger.clear()
         self.current = None
         self.save_state()
         response.success, response.message = True, f"server reset for episode {request.episode}"
@@ -299,7 +289,7 @@ class ServerNode(Node):
         if error:
             if self.logic.log_due(self.logic.last_rejection, self.steady_s()):
                 self.get_logger().warning(error)
-        elif self.pending is not None:
+        elif self.freeze_trigger.tick is not None:
             self.try_freeze()
 
     def steady_s(self) -> float:
@@ -349,7 +339,7 @@ class ServerNode(Node):
         stamped = isinstance(msg, TwistStamped)
         now = self.get_clock().now().nanoseconds * 1e-9
         self.applied_stamp[index] = stamp_seconds(msg.header.stamp) if stamped else now
-        if self.pending is not None:
+        if self.freeze_trigger.tick is not None:
             self.try_freeze()
 
     def on_tick(self, msg: StepTick) -> None:
@@ -359,33 +349,30 @@ class ServerNode(Node):
             return
         if not self.was_reset:
             self.resume_episode(msg.episode, msg.step)  # restarted mid-episode: pick it up
-        if msg.episode != self.logic.episode:
-            return
-        snap = self.logic.snapshot
-        if snap is not None and snap.step == msg.step:
+        kind = self.freeze_trigger.classify(self.logic, msg.episode, msg.step)
+        if kind is TickKind.FROZEN:
             # The simulator re-sends a tick while it still waits for a decision: pass the
             # broadcast on again, so that an agent whose decision was lost publishes it again.
             if self.current is not None and self.current.step == msg.step:
                 self.broadcast_pub.publish(self.current)
-            return
-        if self.pending is not None and self.pending.step == msg.step:
-            return
-        self.pending = msg
-        self.pending_since = self.steady.now().nanoseconds * 1e-9
-        self.try_freeze()
+        elif kind is TickKind.NEW:
+            self.freeze_trigger.arm(msg, self.steady_s())
+            self.try_freeze()
 
     def try_freeze(self) -> None:
-        tick = self.pending
+        trigger = self.freeze_trigger
+        tick = trigger.tick
         if tick is None:
             return
         t = stamp_seconds(tick.header.stamp)
-        inputs_ready = all(s is not None and s >= t - 5e-7 for s in self.applied_stamp)
         # Timer trigger: the newest poses are the snapshot (staleness is judged in freeze).
-        ready = self.trigger == "timer" or (self.logic.poses_ready(t) and inputs_ready)
-        waited = self.steady.now().nanoseconds * 1e-9 - self.pending_since
-        if not ready and waited < self.snapshot_timeout_s:
+        ready = self.trigger == "timer" or (
+            self.logic.poses_ready(t) and inputs_ready(self.applied_stamp, t)
+        )
+        now_s = self.steady_s()
+        if not trigger.due(now_s, ready):
             return
-        self.pending = None
+        trigger.clear()
         try:
             snapshot = self.logic.freeze(tick.step, t)
         except ValueError as error:
@@ -393,8 +380,8 @@ class ServerNode(Node):
             return
         if not ready:
             self.get_logger().warning(
-                f"step {tick.step}: froze after {waited:.2f} s without every pose/input "
-                f"(stale: {snapshot.stale_bodies})"
+                f"step {tick.step}: froze after {trigger.waited_s(now_s):.2f} s without every "
+                f"pose/input (stale: {snapshot.stale_bodies})"
             )
         msg = PayloadBroadcast(
             episode=snapshot.episode,
@@ -405,17 +392,15 @@ class ServerNode(Node):
         msg.header.stamp = tick.header.stamp
         msg.header.frame_id = "world"
         self.broadcast_pub.publish(msg)
-        self.current, self.current_sent_s = msg, self.steady.now().nanoseconds * 1e-9
+        self.current, self.current_sent_s = msg, self.steady_s()
 
     def resend(self) -> None:
-        msg = self.current
+        msg, now_s = self.current, self.steady_s()
         if msg is None or msg.episode != self.logic.episode:
             return
-        asked = {agent for agent, step in self.logic.answered if step == msg.step}
-        now = self.steady.now().nanoseconds * 1e-9
-        if len(asked) < self.config.num_agents and now - self.current_sent_s > self.resend_after_s:
+        if resend_due(self.logic, msg.step, now_s, self.current_sent_s, self.resend_after_s):
             self.broadcast_pub.publish(msg)
-            self.current_sent_s = now
+            self.current_sent_s = now_s
 
     def on_request(
         self, request: RequestFields.Request, response: RequestFields.Response, endpoint: int

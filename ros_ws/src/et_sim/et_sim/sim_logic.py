@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import Enum
 
 import numpy as np
 from et_core.config import PushingConfig
@@ -181,3 +182,78 @@ class PoseCorruptor:
         dx, dy = self.rng.normal(0.0, self.noise_m, size=2) if self.noise_m else (0.0, 0.0)
         dyaw = self.rng.normal(0.0, self.noise_rad) if self.noise_rad else 0.0
         return pose[0] + dx, pose[1] + dy, pose[2] + dyaw
+
+
+# ---- lockstep and real-time command rules ------------------------------------------------
+class AckOutcome(Enum):
+    """What an agent's step answer did to the lockstep barrier (:meth:`LockstepBarrier.accept`)."""
+
+    ACCEPTED = "accepted"
+    BACK = "back"
+    """Accepted from an agent that had been declared lost: its robot moves again."""
+    LATE = "late"
+    """An answer to another step (an earlier one): ignored."""
+    MALFORMED = "malformed"
+    """An agent index outside the team or a control of the wrong size: ignored."""
+
+
+class LockstepBarrier:
+    """One team's lockstep barrier: the control step advances once every live agent answered.
+
+    An agent silent for the node's timeout is declared lost (:meth:`declare_lost`); its robot
+    applies zero (the simulation's ``lost`` set) until it answers again."""
+
+    def __init__(self, sim: PushingSimulation) -> None:
+        self.sim = sim
+        self.acks: dict[int, np.ndarray] = {}
+        """Agent index -> its ``(2,)`` command for the current step."""
+
+    def clear(self) -> None:
+        """A new step: nobody has answered it."""
+        self.acks = {}
+
+    def accept(self, episode: int, step: int, agent: int, control) -> AckOutcome:
+        """Agent ``agent``'s command for ``(episode, step)``."""
+        sim = self.sim
+        if episode != sim.episode or step != sim.step:
+            return AckOutcome.LATE
+        if not 0 <= agent < sim.config.num_agents or len(control) != 2:
+            return AckOutcome.MALFORMED
+        outcome = AckOutcome.BACK if agent in sim.lost else AckOutcome.ACCEPTED
+        sim.lost.discard(agent)
+        self.acks[agent] = np.asarray(control, dtype=float)
+        return outcome
+
+    def missing(self) -> set[int]:
+        """Live agents that have not answered the current step."""
+        return set(range(self.sim.config.num_agents)) - self.sim.lost - set(self.acks)
+
+    def complete(self) -> bool:
+        """Every live agent has answered."""
+        return not self.missing()
+
+    def declare_lost(self) -> set[int]:
+        """The missing agents are lost (their robots stop); returns them."""
+        missing = self.missing()
+        self.sim.lost |= missing
+        return missing
+
+    def commands(self) -> np.ndarray:
+        """``(N, 2)`` the answered commands, zero for the agents that did not answer."""
+        u = np.zeros((self.sim.config.num_agents, 2))
+        for agent, control in self.acks.items():
+            u[agent] = control
+        return u
+
+
+def fresh_commands(
+    commands: np.ndarray, stamps: list[float | None], now_s: float, stale_after_s: float
+) -> np.ndarray:
+    """Real time: ``(N, 2)`` the newest commands, zero where a robot's command is older than
+    ``stale_after_s`` at ``now_s`` or never came (steady-clock seconds): without a fresh
+    command a robot's own watchdog stops it."""
+    u = np.array(commands, dtype=float)
+    for index, stamp in enumerate(stamps):
+        if stamp is None or now_s - stamp > stale_after_s:
+            u[index] = 0.0
+    return u

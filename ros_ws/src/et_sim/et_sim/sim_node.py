@@ -33,7 +33,14 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from et_sim.sim_logic import PoseCorruptor, PushingSimulation, mocap_stamps
+from et_sim.sim_logic import (
+    AckOutcome,
+    LockstepBarrier,
+    PoseCorruptor,
+    PushingSimulation,
+    fresh_commands,
+    mocap_stamps,
+)
 
 
 def to_time(seconds: float) -> Time:
@@ -58,13 +65,12 @@ class Team:
     result_pub: object = None
     commands: np.ndarray | None = None
     command_stamp: list = field(default_factory=list)
-    acks: dict = field(default_factory=dict)
+    barrier: LockstepBarrier | None = None
     broadcast: tuple[int, int] | None = None
     """``(episode, step)`` of the newest broadcast its server sent."""
 
-    def live_agents_answered(self) -> bool:
-        live = set(range(len(self.robot_names))) - self.sim.lost
-        return live <= set(self.acks)
+    def __post_init__(self) -> None:
+        self.barrier = LockstepBarrier(self.sim)
 
 
 # Every parameter, described (et_ros.params): read once at start-up, so all are read-only;
@@ -304,7 +310,7 @@ class SimNode(Node):
         team.tick_pub.publish(tick)
         if resend:
             return
-        team.acks = {}
+        team.barrier.clear()
         if sim.done:
             out = sim.outcome()
             result = EpisodeResult(
@@ -381,30 +387,24 @@ class SimNode(Node):
         sim = team.sim
         if self.mode != "lockstep" or not sim.active or sim.done:
             return
-        if msg.episode != sim.episode or msg.step != sim.step:
+        outcome = team.barrier.accept(msg.episode, msg.step, msg.agent, msg.control)
+        if outcome is AckOutcome.LATE:
             return  # a late answer to an earlier step
-        if not 0 <= msg.agent < self.config.num_agents or len(msg.control) != 2:
+        if outcome is AckOutcome.MALFORMED:
             self.get_logger().warning(f"ignoring malformed AgentStep from agent {msg.agent}")
             return
-        if msg.agent in sim.lost:
+        if outcome is AckOutcome.BACK:
             self.get_logger().info(f"{team.namespace} agent {msg.agent} is back")
-            sim.lost.discard(msg.agent)
-        team.acks[msg.agent] = np.asarray(msg.control, dtype=float)
         self.maybe_advance()
 
     def maybe_advance(self) -> None:
         if not self.sim.active or self.sim.done:
             return
-        if all(team.live_agents_answered() for team in self.teams):
+        if all(team.barrier.complete() for team in self.teams):
             self.advance_control_period()
 
     def advance_control_period(self) -> None:
-        commands = []
-        for team in self.teams:
-            u = np.zeros((self.config.num_agents, 2))
-            for agent, control in team.acks.items():
-                u[agent] = control
-            commands.append(u)
+        commands = [team.barrier.commands() for team in self.teams]
         completed = False
         while not completed:
             t_before = self.sim.now_s
@@ -436,13 +436,12 @@ class SimNode(Node):
                     throttle_duration_sec=5.0,
                 )
                 continue
-            missing = set(range(self.config.num_agents)) - team.sim.lost - set(team.acks)
+            missing = team.barrier.declare_lost()
             if missing:
                 self.get_logger().error(
                     f"{team.namespace} no command from agents {sorted(missing)} for step "
                     f"{sim.step} within {self.lockstep_timeout_s} s: their robots stop"
                 )
-                team.sim.lost |= missing
         self.maybe_advance()
 
     def realtime_tick(self) -> None:
@@ -454,13 +453,10 @@ class SimNode(Node):
         target = self.sim_time + 1.0 / self.mocap_rate_hz
         now = self.steady_s()
         stale_after = 0.5 / max(self.speed, 1e-9)
-        commands = []
-        for team in self.teams:
-            u = team.commands.copy()
-            for index, stamp in enumerate(team.command_stamp):
-                if stamp is None or now - stamp > stale_after:
-                    u[index] = 0.0  # no fresh command: the robot's own watchdog stops it
-            commands.append(u)
+        commands = [
+            fresh_commands(team.commands, team.command_stamp, now, stale_after)
+            for team in self.teams
+        ]
         while sim.now_s < target - 1e-9:
             completed = False
             for team, u in zip(self.teams, commands):

@@ -1,0 +1,185 @@
+"""How to reproduce the page: the last ``scripts/reproduce.py`` run, the explicit training
+command of each shipped policy (from its ``policy.json``), and the commands that regenerate
+the page and its figures."""
+
+from __future__ import annotations
+
+import json
+import shlex
+from collections.abc import Iterable
+from pathlib import Path
+
+from et_core.results.collect import NAMES, Shipped
+from et_core.train import maddpg_cli_args
+
+
+def train_command(shipped: Shipped) -> tuple[str, list[str]]:
+    """The explicit ``et_core.train`` command that retrains a shipped policy, from the
+    provenance in its policy.json, and notes on what it cannot pin down."""
+    meta = shipped.metadata
+    train = meta.get("train_config") or {}
+    maddpg = meta.get("maddpg") or {}
+    notes = []
+    if not train:
+        return "", ["policy.json records no train_config"]
+    seed = train.get("seed", meta.get("seed", 0))
+    args = [
+        "python",
+        "-m",
+        "et_core.train",
+        "--task",
+        str(train["task"]),
+        "--comm-mode",
+        str(train["comm_mode"]),
+        "--seed",
+        str(seed),
+        "--out",
+        f"runs/{shipped.name}-s{seed}",
+        "--num-envs",
+        str(train["num_envs"]),
+        # The episode count actually trained: reproduces a run that --max-wall-s stopped.
+        "--episodes",
+        str(meta.get("episodes", train["total_episodes"])),
+        "--updates-per-step",
+        str(train["updates_per_step"]),
+        "--learning-starts",
+        str(train["learning_starts"]),
+        "--eval-every",
+        str(train["eval_every_episodes"]),
+        "--eval-episodes",
+        str(train["eval_episodes"]),
+        "--checkpoint-every",
+        str(train["checkpoint_every_episodes"]),
+        "--threads",
+        str(train["threads"]),
+    ]
+    if train.get("stop_at_success"):
+        args += ["--stop-at-success", str(train["stop_at_success"])]
+    if train.get("compile_env"):
+        args.append("--compile-env")
+    if train.get("penalty_warmup_episodes"):
+        args += ["--penalty-warmup-episodes", str(train["penalty_warmup_episodes"])]
+    if train.get("select_by", "performance") != "performance":
+        args += ["--select-by", str(train["select_by"])]
+    if train.get("task_overrides"):
+        args += ["--task-overrides", json.dumps(train["task_overrides"])]
+    args += maddpg_cli_args(maddpg)
+    args.append("--no-progress")
+    stopped_by_clock = meta.get("episodes") != train.get("total_episodes")
+    if str(meta.get("shipped_from", "")).endswith("policy-best"):
+        notes.append(
+            f"the weights are the run's best validation checkpoint, at episode "
+            f"{meta.get('episodes')}; the command above runs to that episode, whose "
+            "`policy-best/` is that checkpoint"
+        )
+    elif train.get("max_wall_s") and stopped_by_clock:
+        notes.append(
+            f"trained with `--max-wall-s {train['max_wall_s']:g}`, which stopped it at "
+            f"{meta.get('episodes')} episodes; the command above fixes that count instead"
+        )
+    if train.get("stop_at_success"):
+        notes.append("`--stop-at-success` ends the run at the first evaluation reaching it")
+    if meta.get("commit"):
+        notes.append(
+            f"trained at commit `{meta['commit']}`: check it out to reproduce the run bit for "
+            "bit (a later change of the simulator's float32 arithmetic changes the curve)"
+        )
+    return shlex.join(args), notes
+
+
+def reproduce_line(policies: Path) -> list[str]:
+    """The wall time of the last ``scripts/reproduce.py`` run, if it recorded one."""
+    path = policies / "reproduce.json"
+    if not path.exists():
+        return []
+    record = json.loads(path.read_text())
+    names = ", ".join(f"`{n}`" for n in record.get("policies", []))
+    seeds = " ".join(str(s) for s in record.get("seeds", []))
+    walls = sorted(record.get("runs", {}).values())
+    per_run = (
+        f"; each training {walls[0] / 60:.1f}-{walls[-1] / 60:.1f} min of its trainer's clock "
+        f"(median {walls[len(walls) // 2] / 60:.1f})"
+        if walls
+        else ""
+    )
+    if record.get("train_wall_s") is None:
+        how = (
+            f"{record['trials']} trainings ({names}; seeds {seeds}) by `python scripts/reproduce.py` "
+            "(Ray Tune, two at a time on this 2-core machine), shipped with `--ship-only`"
+        )
+    else:
+        how = (
+            f"{record['trials']} trainings ({names}; seeds {seeds}) by `python scripts/reproduce.py` "
+            f"(Ray Tune, two at a time on this 2-core machine) in "
+            f"{record['train_wall_s'] / 60:.1f} min"
+        )
+    others = sorted(
+        d.name
+        for d in policies.iterdir()
+        if (d / "policy.json").exists() and d.name not in record.get("policies", [])
+    )
+    rest = (
+        f" The other policies ({', '.join(f'`{n}`' for n in others)}) were trained by their "
+        "recipes with `python -m et_core.train --recipe <name> --seed <s>` (two at a time) and "
+        "shipped with `scripts/ship_policy.py`."
+        if others
+        else ""
+    )
+    return [
+        (
+            f"Reproduced: {how}{per_run}; shipping (1000-episode evaluation of every seed) "
+            f"{record.get('ship_wall_s', 0) / 60:.1f} min.{rest}"
+        ),
+        "",
+    ]
+
+
+def reproduce(shipped: Iterable[Shipped], episodes: int) -> list[str]:
+    """The Reproduce section: bootstrap, train, ship, evaluate, regenerate; then every shipped
+    policy's training command and the figure commands."""
+    lines = [
+        "## Reproduce",
+        "",
+        "```bash",
+        "bash scripts/bootstrap.sh && source scripts/env.sh",
+        "# train one policy (writes runs/<name>-s<seed>/: log.csv, checkpoint.pt, policy/)",
+        "bash scripts/train_policies.sh pushing-event 0",
+        "# ship it: the best-validated weights (policy-best/), its log, its evaluation",
+        "python scripts/ship_policy.py runs/pushing-event-s0 pushing-event",
+        "# evaluate and regenerate this page",
+        "python -m et_core.evaluate "
+        + " ".join(f"policies/{n}" for n in NAMES)
+        + f" --episodes {episodes}",
+        f"python scripts/make_results.py --episodes {episodes}",
+        "```",
+        "",
+    ]
+    commands = [(item, *train_command(item)) for item in shipped if item.metadata]
+    if commands:
+        lines += [
+            "The explicit training command of each shipped policy, from its `policy.json`:",
+            "",
+        ]
+        for item, command, notes in commands:
+            lines += [f"`{item.name}`:", "", "```bash", command, "```", ""]
+            lines += [f"- {note}" for note in notes] + ([""] if notes else [])
+    lines += [
+        "The figures alone:",
+        "",
+        "```bash",
+        (
+            "python -m et_core.plots curves --run event=runs/pushing-event-s0 "
+            "--run high=runs/pushing-high-s0 --out docs/img/pushing-curves"
+        ),
+        (
+            "python -m et_core.plots trajectories policies/pushing-high policies/pushing-event "
+            "--out docs/img/pushing-trajectories.png"
+        ),
+        (
+            "python -m et_core.plots topology policies/pushing-event "
+            "--out docs/img/pushing-event-topology.png"
+        ),
+        "```",
+        "",
+    ]
+    return lines

@@ -1,0 +1,106 @@
+"""The robustness section (issue 9): the shipped pushing policies over the robustness suite,
+the ``-dr`` policies on their own training distribution, and Fig. 8 with robot 2 failing."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from et_core import plots
+from et_core.config import load_task_config
+from et_core.evaluate import EVAL_SEED_BASE
+from et_core.policy import METADATA_FILE, PolicyError
+from et_core.results.collect import DR_NAMES, ROBUSTNESS_NAMES, Log, evaluate_dir, read_seeds_json
+from et_core.results.format import fmt_cost, fmt_rate, rel, table
+from et_core.robustness import CASES, case_config, run_suite
+
+
+def robustness_section(
+    policies_dir: Path, img: Path, base: Path, episodes: int, log: Log
+) -> list[str]:
+    """Issue 9: every shipped pushing policy over the robustness suite, the -dr policies on
+    their own training distribution and per seed, and Fig. 8 for a failure of robot 2."""
+    present = [n for n in ROBUSTNESS_NAMES if (policies_dir / n / METADATA_FILE).is_file()]
+    lines = ["## Robustness: any robot may fail, domain randomization (issue 9)", ""]
+    if episodes <= 0 or not present:
+        return [*lines, "Not evaluated (`--robustness-episodes 0` or no pushing policy).", ""]
+    results = {}
+    for name in present:
+        log(f"robustness suite of {name} ({episodes} episodes per case)")
+        try:
+            results[name] = run_suite(str(policies_dir / name), CASES, episodes)
+        except PolicyError as error:
+            lines.append(f"- `{name}`: not evaluated ({error})")
+    lines += [
+        (
+            f"`python -m et_core.robustness policies/<name> --episodes {episodes}`: each case is "
+            "the paper's setting (`pushing.yaml`) with one thing changed, on the evaluation "
+            "seeds; a cell is success [95% CI] and mean C. The `-dr` policies were trained on "
+            "`pushing-dr` (ranges in docs/tasks.md), the others on the paper's setting only."
+        ),
+        "",
+    ]
+    header = ["case", *[f"`{n}`" for n in results]]
+    rows = []
+    for case in CASES:
+        row = [f"{case.name} ({case.description})"]
+        for name in results:
+            r = results[name][case.name]
+            row.append(f"{fmt_rate(r)}, C {r.mean_comm_cost:.0f}")
+        rows.append(row)
+    worst = ["worst case"]
+    for by_case in results.values():
+        case, r = min(by_case.items(), key=lambda item: item[1].success_rate)
+        worst.append(f"{r.success_rate:.3f} ({case})")
+    rows.append(worst)
+    lines += [*table(header, rows), ""]
+    dr_present = [n for n in DR_NAMES if n in results]
+    if dr_present:
+        dr_config = load_task_config("pushing-dr")
+        rows = []
+        for name in dr_present:
+            log(f"evaluating {name} on pushing-dr")
+            own = evaluate_dir(policies_dir / name, dr_config, max(episodes, 1000))
+            meta = json.loads((policies_dir / name / METADATA_FILE).read_text())
+            wall = meta.get("wall_time_s")
+            seeds, _ = read_seeds_json(policies_dir / name / "seeds.json")
+            seed_text = ", ".join(
+                f"s{r['seed']} {float(r['success_rate']):.3f} (C {float(r['mean_comm_cost']):.0f})"
+                for r in sorted(seeds or [], key=lambda r: r["seed"])
+            )
+            rows.append(
+                [
+                    f"`{name}`",
+                    f"{fmt_rate(own)}",
+                    f"{own.mean_performance:.1f}",
+                    fmt_cost(own.mean_comm_cost),
+                    f"{wall / 60:.1f} min" if isinstance(wall, (int, float)) else "",
+                    seed_text,
+                ]
+            )
+        lines += [
+            f"On their own training distribution (`pushing-dr`, {max(episodes, 1000)} episodes):",
+            "",
+            *table(["policy", "success", "mean E", "mean C", "training time", "every seed"], rows),
+            "",
+        ]
+    if "pushing-event-dr" in results:
+        robot_2 = next(c for c in CASES if c.name == "robot 2 fails")
+        log("topology of pushing-event-dr with robot 2 failing")
+        for path in plots.plot_topology(
+            policies_dir / "pushing-event-dr",
+            img / "pushing-event-dr-robot2-topology.png",
+            seed=EVAL_SEED_BASE,
+            every_s=2.5,
+            task_config=case_config(robot_2),
+        ):
+            lines += [
+                (
+                    "Fig. 8 with robot 2 failing (`pushing-event-dr`, first evaluation seed): "
+                    "who requests what from whom, before and after the failure."
+                ),
+                "",
+                f"![{path.stem}]({rel(path, base)})",
+                "",
+            ]
+    return lines

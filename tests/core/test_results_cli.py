@@ -1,0 +1,93 @@
+"""The results page's command line is generated from ``ResultsOptions`` (et_core.cli), so each
+option's default and help exist once; the training CLI's MADDPG flags come from the same code."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import runpy
+import sys
+from pathlib import Path
+
+import pytest
+from et_core.cli import add_dataclass_flags, field_docs, flag_type
+from et_core.maddpg import MADDPGConfig
+from et_core.results import ResultsOptions, make_parser, parse_args, resolve_paths
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def actions_by_dest(parser: argparse.ArgumentParser) -> dict[str, argparse.Action]:
+    return {a.dest: a for a in parser._actions if a.option_strings and a.dest != "help"}
+
+
+def test_every_option_has_a_flag_with_help_and_the_dataclass_default():
+    actions = actions_by_dest(make_parser())
+    fields = dataclasses.fields(ResultsOptions)
+    assert sorted(actions) == sorted(f.name for f in fields)
+    docs = field_docs(ResultsOptions)
+    for f in fields:
+        action = actions[f.name]
+        assert action.option_strings == ["--" + f.name.replace("_", "-")]
+        assert action.default == f.default, f.name
+        assert docs[f.name] and docs[f.name] in action.help, f.name
+    assert parse_args([]) == ResultsOptions()
+
+
+def test_flags_parse_to_their_field_types():
+    options = parse_args(["--episodes", "7", "--out", "page/results.md", "--threads", "2"])
+    assert options == ResultsOptions(episodes=7, out=Path("page/results.md"), threads=2)
+    paths = resolve_paths(options, ROOT)
+    assert paths.img == Path("page/img") and paths.base == Path("page")
+    assert paths.policies == ROOT / "policies" and paths.runs == ROOT / "runs"
+
+
+@pytest.mark.parametrize(
+    "flags", [["--episodes", "many"], ["--threads", "1.5"], ["--no-such-flag"]]
+)
+def test_a_bad_flag_exits_2(flags, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        parse_args(flags)
+    assert exit_info.value.code == 2
+    assert "error:" in capsys.readouterr().err
+
+
+def test_the_script_is_the_package_cli(monkeypatch, capsys):
+    script = ROOT / "scripts" / "make_results.py"
+    assert len(script.read_text().splitlines()) < 80
+    monkeypatch.setattr(sys, "argv", [str(script), "--episodes", "many"])
+    with pytest.raises(SystemExit) as exit_info:
+        runpy.run_path(str(script), run_name="__main__")
+    assert exit_info.value.code == 2
+    assert "--episodes: invalid int value" in capsys.readouterr().err
+
+
+@dataclasses.dataclass
+class Example:
+    flag: bool = False
+    """A switch."""
+    path: Path | None = None
+    """Somewhere, 100% optional."""
+    rate: float = 0.5
+    """A number."""
+
+
+def test_generated_flags_bools_optionals_and_unset_defaults():
+    parser = argparse.ArgumentParser()
+    add_dataclass_flags(parser, Example, defaults_from_dataclass=False)
+    assert vars(parser.parse_args([])) == {"flag": None, "path": None, "rate": None}
+    args = parser.parse_args(["--flag", "--path", "x", "--rate", "2"])
+    assert vars(args) == {"flag": True, "path": Path("x"), "rate": 2.0}
+    assert parser.parse_args(["--no-flag"]).flag is False
+    assert "100% optional" in parser.format_help()  # a % in a docstring is not a format
+    with pytest.raises(TypeError):
+        flag_type(list[int])
+
+
+def test_training_cli_has_every_maddpg_field_unset_by_default():
+    from et_core.train import parse_args as train_args
+
+    args = train_args(["--out", "unused"])
+    for f in dataclasses.fields(MADDPGConfig):
+        assert getattr(args, f.name) is None, f.name
+    assert train_args(["--out", "unused", "--twin-critics", "--hidden", "8"]).hidden == 8
