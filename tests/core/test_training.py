@@ -775,3 +775,38 @@ def test_request_logit_init_starts_the_team_informed():
     from et_core.train import parse_args  # the flag is generated from the field
 
     assert parse_args(["--out", "o", "--request-logit-init", "3"]).request_logit_init == 3.0
+
+
+def test_warm_start_from_a_high_rate_run_keeps_its_control_and_values(tmp_path):
+    """An event learner warm-started from a high-rate learner acts as it (same u), requests
+    every field at first (request_logit_init > 0), and its critics give the source's Q
+    whatever the requests; a checkpoint of another task is refused by shape."""
+    from et_core.envs import make_env
+    from et_core.maddpg import MADDPG
+
+    config = load_task_config("pushing")
+    high_env = make_env(config, 8, comm_mode="high")
+    event_env = make_env(config, 8, comm_mode="event")
+    maddpg = MADDPGConfig(comm_gate="binary", twin_critics=True, request_logit_init=3.0)
+    torch.manual_seed(0)
+    high = MADDPG(3, high_env.obs_dim, high_env.state_dim, 2, 2, maddpg)
+    torch.manual_seed(1)
+    event = MADDPG(3, event_env.obs_dim, event_env.state_dim, event_env.action_dim, 2, maddpg)
+    event.warm_start(high.state_dict())
+    obs = torch.randn(16, 3, event_env.obs_dim)
+    for actor, source in ((event.actor, high.actor), (event.target_actor, high.target_actor)):
+        actions = actor(obs)
+        assert torch.allclose(actions[..., :2], source(obs), atol=1e-6)
+        assert torch.all(actions[..., 2:] > 0.99)  # tanh(3): every request on
+    state = torch.randn(3, 16, event_env.state_dim)
+    control = torch.rand(16, 3, 2) * 2 - 1
+    requests = torch.where(torch.rand(16, 3, event_env.action_dim - 2) > 0.5, 1.0, -1.0)
+    joint = torch.cat([control, requests], dim=-1).flatten(1).expand(3, -1, -1)
+    q_event = event.critic(state, joint)
+    q_high = high.critic(state, control.flatten(1).expand(3, -1, -1))
+    assert torch.allclose(q_event, q_high, atol=1e-5)
+    transport = load_task_config("transport")
+    t_env = make_env(transport, 2, comm_mode="high")
+    other = MADDPG(t_env.num_agents, t_env.obs_dim, t_env.state_dim, t_env.action_dim, 2, maddpg)
+    with pytest.raises(ValueError, match="shape|state"):
+        event.warm_start(other.state_dict())

@@ -398,6 +398,59 @@ class MADDPG:
         self.actor_optim.step()
         return actor_loss.item()
 
+    def warm_start(self, source: dict) -> None:
+        """Start from another run's networks on the same task (``source``: its
+        :meth:`state_dict`), e.g. a high-rate run (full communication) for an event-triggered
+        one: the actors' hidden layers and control outputs and the critics' state and control
+        inputs are copied, online and target alike. Request outputs start with zero weights
+        and the bias ``request_logit_init`` (so the team first asks for what the source
+        always had); the critics' request inputs start at zero weight, so at first Q is the
+        source's. Optimisers start afresh."""
+        k, n = self.control_dim, self.num_agents
+        source_action_dim = source["actor"][f"body.biases.{self.config.layers}"].shape[-1]
+        if source_action_dim < k:
+            raise ValueError(f"the source actors output {source_action_dim} < {k} values")
+        last = f"body.{{}}.{self.config.layers}"
+        for name in ("actor", "target_actor"):
+            net = getattr(self, name)
+            merged = net.state_dict()
+            for key, value in source[name].items():
+                if key not in merged:
+                    continue
+                target = merged[key]
+                if key in (last.format("weights"), last.format("biases")):
+                    fill = self.config.request_logit_init if "biases" in key else 0.0
+                    target[..., k:] = fill
+                    target[..., :k] = value[..., :k]
+                elif target.shape == value.shape:
+                    target.copy_(value)
+                else:
+                    raise ValueError(
+                        f"{name}.{key}: shape {tuple(value.shape)}, expected {tuple(target.shape)}"
+                    )
+            net.load_state_dict(merged)
+        state_dim = self.critic.body.weights[0].shape[1] - n * self.action_dim
+        for name in ("critic", "target_critic"):
+            net = getattr(self, name)
+            merged = net.state_dict()
+            for key, value in source[name].items():
+                target = merged[key]
+                if key == "body.weights.0":
+                    if value.shape[1] != state_dim + n * source_action_dim:
+                        raise ValueError(f"{name}: the source critics see another state")
+                    target.zero_()
+                    target[:, :state_dim] = value[:, :state_dim]
+                    for j in range(n):
+                        to, frm = state_dim + j * self.action_dim, state_dim + j * source_action_dim
+                        target[:, to : to + k] = value[:, frm : frm + k]
+                elif target.shape == value.shape:
+                    target.copy_(value)
+                else:
+                    raise ValueError(
+                        f"{name}.{key}: shape {tuple(value.shape)}, expected {tuple(target.shape)}"
+                    )
+            net.load_state_dict(merged)
+
     def state_dict(self) -> dict:
         return {
             "actor": self.actor.state_dict(),

@@ -99,6 +99,10 @@ class TrainConfig:
     """Which validated weights ``policy-best/`` keeps among those of the highest success:
     ``performance`` (the best E, eq. 9; the shipped recipes') or ``return`` (the best eq. (5)
     return, which also weighs the requests' cost, so a cheaper policy wins a tie on success)."""
+    init_from: str = ""
+    """A ``checkpoint.pt`` of a run on the same task, any communication mode: this run starts
+    from its actors and critics (``MADDPG.warm_start``; a curriculum from full communication
+    to event-triggered requests). Empty: fresh networks."""
     threads: int = 2
     """torch intra-op threads."""
     compile_env: bool = False
@@ -176,6 +180,11 @@ class Trainer:
             if comm_mode(config.comm_mode).learned
             else 0.0,
         )
+        if config.init_from:
+            source = torch.load(config.init_from, map_location="cpu", weights_only=False)
+            if not isinstance(source, dict) or "learner" not in source:
+                raise ValueError(f"--init-from {config.init_from}: not a training checkpoint")
+            self.learner.warm_start(source["learner"])
         self.buffer = ReplayBuffer(
             config.maddpg.buffer_size,
             env.num_agents,
@@ -537,6 +546,7 @@ def build_config(args: argparse.Namespace) -> TrainConfig:
         select_by=args.select_by,
         penalty_warmup_episodes=args.penalty_warmup_episodes,
         threads=args.threads,
+        init_from=args.init_from,
         compile_env=args.compile_env,
         task_overrides=overrides,
         maddpg=MADDPGConfig(**maddpg_kwargs),
@@ -580,6 +590,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         "--select-by", default=d.select_by, choices=("performance", "return"), help="policy-best"
     )
     parser.add_argument("--threads", type=int, default=d.threads)
+    parser.add_argument("--init-from", default=d.init_from, help="checkpoint.pt to start from")
     parser.add_argument("--compile-env", action="store_true", default=d.compile_env)
     parser.add_argument(
         "--task-overrides", default="", help='JSON, e.g. {"timing.episode_steps": 10}'
