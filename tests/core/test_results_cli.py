@@ -91,3 +91,23 @@ def test_training_cli_has_every_maddpg_field_unset_by_default():
     for f in dataclasses.fields(MADDPGConfig):
         assert getattr(args, f.name) is None, f.name
     assert train_args(["--out", "unused", "--twin-critics", "--hidden", "8"]).hidden == 8
+
+
+def test_training_flags_are_generated_from_train_config():
+    """Every TrainConfig field is one flag (renamed ones keep their old names), its default
+    the dataclass's: no flag given is the dataclass with the task's learning defaults."""
+    import dataclasses
+
+    from et_core.maddpg import MADDPGConfig
+    from et_core.train import TrainConfig, build_config, parse_args, task_defaults
+
+    config = build_config(parse_args(["--out", "o"]))
+    assert config == TrainConfig(maddpg=MADDPGConfig(**task_defaults("pushing")))
+    given = build_config(
+        parse_args(["--out", "o", "--episodes", "7", "--eval-every", "3", "--compile-env"])
+    )
+    assert (given.total_episodes, given.eval_every_episodes, given.compile_env) == (7, 3, True)
+    names = {f.name for f in dataclasses.fields(TrainConfig)} - {"task_overrides", "maddpg"}
+    assert names <= set(vars(parse_args(["--out", "o"])))
+    with pytest.raises(SystemExit):
+        parse_args(["--out", "o", "--comm-mode", "sometimes"])

@@ -2,7 +2,9 @@
 
 Each field becomes ``--field-with-dashes``; its help is the field's docstring (the string literal
 right after it) and its default. ``bool`` fields become ``--x/--no-x``; ``Path``, ``int``,
-``float`` and ``str`` fields (and ``X | None`` of those) take one value of that type.
+``float`` and ``str`` fields (and ``X | None`` of those) take one value of that type. A field's
+``metadata`` may name its flag (``{"flag": "episodes"}`` for ``--episodes``) and its
+``choices``; the parsed value keeps the field's name either way.
 """
 
 from __future__ import annotations
@@ -56,15 +58,19 @@ def add_dataclass_flags(
     cls: type,
     *,
     defaults_from_dataclass: bool,
+    exclude: tuple[str, ...] = (),
 ) -> None:
     """One flag per field of ``cls``. With ``defaults_from_dataclass`` an unset flag gives the
     field's default; without it it gives None, so the caller can tell "not given" from "given
     the default" (and fill in defaults of its own). The help shows the field's default either
-    way. ``parser`` may be an argument group. Raises TypeError for a field without a plain
-    default or of a type ``flag_type`` refuses."""
+    way. ``parser`` may be an argument group; ``exclude`` names fields the caller parses
+    itself. Raises TypeError for a field without a plain default or of a type ``flag_type``
+    refuses."""
     docs = field_docs(cls)
     hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):
+        if f.name in exclude:
+            continue
         kind = flag_type(hints[f.name])
         if f.default is dataclasses.MISSING:
             raise TypeError(f"{cls.__name__}.{f.name} has no plain default to show")
@@ -73,15 +79,28 @@ def add_dataclass_flags(
             doc = f"{doc} (default {f.default})"
         help_text = doc.replace("%", "%%")
         default = f.default if defaults_from_dataclass else None
-        flag = "--" + f.name.replace("_", "-")
+        flag = "--" + f.metadata.get("flag", f.name).replace("_", "-")
         if kind is bool:
             parser.add_argument(
-                flag, action=argparse.BooleanOptionalAction, default=default, help=help_text
+                flag,
+                action=argparse.BooleanOptionalAction,
+                default=default,
+                help=help_text,
+                dest=f.name,
             )
         else:
-            parser.add_argument(flag, type=kind, default=default, help=help_text)
+            parser.add_argument(
+                flag,
+                type=kind,
+                default=default,
+                help=help_text,
+                dest=f.name,
+                choices=f.metadata.get("choices"),
+            )
 
 
-def options_from_args(cls: type, args: argparse.Namespace) -> Any:
-    """An instance of ``cls`` from the parsed flags that ``add_dataclass_flags`` made."""
-    return cls(**{f.name: getattr(args, f.name) for f in dataclasses.fields(cls)})
+def options_from_args(cls: type, args: argparse.Namespace, **given: Any) -> Any:
+    """An instance of ``cls`` from the parsed flags that ``add_dataclass_flags`` made, and
+    ``given`` for the fields it excluded."""
+    values = {f.name: getattr(args, f.name) for f in dataclasses.fields(cls) if f.name not in given}
+    return cls(**values, **given)

@@ -30,7 +30,7 @@ from typing import Any
 import torch
 from tqdm import tqdm
 
-from et_core.cli import add_dataclass_flags
+from et_core.cli import add_dataclass_flags, options_from_args
 from et_core.config import COMM_MODES, config_to_dict, load_task_config
 from et_core.envs import make_env
 from et_core.evaluate import TRAIN_SEED_STRIDE, VALIDATION_SEED_BASE, EvalResult, evaluate
@@ -66,13 +66,13 @@ class TrainConfig:
 
     task: str = "pushing"
     """Task name or YAML path."""
-    comm_mode: str = "event"
+    comm_mode: str = field(default="event", metadata={"choices": COMM_MODES})
     """event (learned c, d), or a fixed schedule: high, low, none."""
     seed: int = 0
     """The one seed of the run."""
     num_envs: int = 64
     """Episodes run in parallel (B)."""
-    total_episodes: int = 20_000
+    total_episodes: int = field(default=20_000, metadata={"flag": "episodes"})
     """Training budget in episodes."""
     max_wall_s: float = 0.0
     """Stop after this many seconds of training (0: no limit)."""
@@ -81,11 +81,11 @@ class TrainConfig:
     0.5 = one update every other step)."""
     learning_starts: int = 20_000
     """Transitions collected with random actions before the first update."""
-    eval_every_episodes: int = 2_000
+    eval_every_episodes: int = field(default=2_000, metadata={"flag": "eval_every"})
     """Evaluate the deterministic policy this often (0: never)."""
     eval_episodes: int = 200
     """Episodes per periodic evaluation (seeded, disjoint from training)."""
-    checkpoint_every_episodes: int = 2_000
+    checkpoint_every_episodes: int = field(default=2_000, metadata={"flag": "checkpoint_every"})
     """Write checkpoint.pt this often."""
     stop_at_success: float = 0.0
     """Stop early once a periodic evaluation reaches this success rate (0: never)."""
@@ -95,7 +95,7 @@ class TrainConfig:
     learn what communication buys, then what it costs. Validation and evaluation always use
     the task's lambda. (With ``exact_request_cost`` the learner's known cost follows the same
     ramp; transitions stored earlier carry their own lambda: a small bias while it rises.)"""
-    select_by: str = "performance"
+    select_by: str = field(default="performance", metadata={"choices": ("performance", "return")})
     """Which validated weights ``policy-best/`` keeps among those of the highest success:
     ``performance`` (the best E, eq. 9; the shipped recipes') or ``return`` (the best eq. (5)
     return, which also weighs the requests' cost, so a cheaper policy wins a tie on success)."""
@@ -530,26 +530,8 @@ def build_config(args: argparse.Namespace) -> TrainConfig:
         raise ValueError(f"--task-overrides is not JSON ({error}): {args.task_overrides}") from None
     if not isinstance(overrides, dict):
         raise ValueError(f"--task-overrides must be a JSON object, got {args.task_overrides}")  # noqa: TRY004 (a bad flag value)
-    return TrainConfig(
-        task=args.task,
-        comm_mode=args.comm_mode,
-        seed=args.seed,
-        num_envs=args.num_envs,
-        total_episodes=args.episodes,
-        max_wall_s=args.max_wall_s,
-        updates_per_step=args.updates_per_step,
-        learning_starts=args.learning_starts,
-        eval_every_episodes=args.eval_every,
-        eval_episodes=args.eval_episodes,
-        checkpoint_every_episodes=args.checkpoint_every,
-        stop_at_success=args.stop_at_success,
-        select_by=args.select_by,
-        penalty_warmup_episodes=args.penalty_warmup_episodes,
-        threads=args.threads,
-        init_from=args.init_from,
-        compile_env=args.compile_env,
-        task_overrides=overrides,
-        maddpg=MADDPGConfig(**maddpg_kwargs),
+    return options_from_args(
+        TrainConfig, args, task_overrides=overrides, maddpg=MADDPGConfig(**maddpg_kwargs)
     )
 
 
@@ -564,34 +546,18 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     known, rest = recipe.parse_known_args(argv)
     if known.recipe is not None:
         rest = recipe_args(known.recipe) + rest
-    d = TrainConfig()
     parser = argparse.ArgumentParser(description="Train MADDPG with event-triggered communication.")
     parser.add_argument(
         "--recipe",
         default=None,
         help="start from a shipped policy's training flags (et_core.recipes); later flags win",
     )
-    parser.add_argument("--task", default=d.task)
-    parser.add_argument("--comm-mode", default=d.comm_mode, choices=COMM_MODES)
-    parser.add_argument("--seed", type=int, default=d.seed)
     parser.add_argument("--out", required=True, help="run directory")
     parser.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
-    parser.add_argument("--num-envs", type=int, default=d.num_envs)
-    parser.add_argument("--episodes", type=int, default=d.total_episodes)
-    parser.add_argument("--max-wall-s", type=float, default=d.max_wall_s)
-    parser.add_argument("--updates-per-step", type=float, default=d.updates_per_step)
-    parser.add_argument("--learning-starts", type=int, default=d.learning_starts)
-    parser.add_argument("--eval-every", type=int, default=d.eval_every_episodes)
-    parser.add_argument("--eval-episodes", type=int, default=d.eval_episodes)
-    parser.add_argument("--checkpoint-every", type=int, default=d.checkpoint_every_episodes)
-    parser.add_argument("--stop-at-success", type=float, default=d.stop_at_success)
-    parser.add_argument("--penalty-warmup-episodes", type=int, default=d.penalty_warmup_episodes)
-    parser.add_argument(
-        "--select-by", default=d.select_by, choices=("performance", "return"), help="policy-best"
+    # One flag per TrainConfig field (its docstring the help, its default the default).
+    add_dataclass_flags(
+        parser, TrainConfig, defaults_from_dataclass=True, exclude=("task_overrides", "maddpg")
     )
-    parser.add_argument("--threads", type=int, default=d.threads)
-    parser.add_argument("--init-from", default=d.init_from, help="checkpoint.pt to start from")
-    parser.add_argument("--compile-env", action="store_true", default=d.compile_env)
     parser.add_argument(
         "--task-overrides", default="", help='JSON, e.g. {"timing.episode_steps": 10}'
     )
