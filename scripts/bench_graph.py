@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 from et_core.evaluate import EVAL_SEED_BASE
 from et_graph.graph import Graph, GraphOptions
-from run_graph import ROOT
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def cpu_seconds(pid: int) -> float:

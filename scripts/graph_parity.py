@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass
+from pathlib import Path
 
 import torch
 from et_core.config import load_task_config
@@ -20,7 +21,8 @@ from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.rollout import run_episodes
 from et_graph.graph import Graph, GraphOptions
-from run_graph import ROOT
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 @dataclass

@@ -3,158 +3,18 @@
 
     python scripts/run_graph.py --policy policies/pushing-event --episodes 3
 
-Starts every node as its own process (the executables colcon installed under
-``ros_ws/install/<pkg>/lib/<pkg>/``, which is what ``ros2 run`` runs) with
-``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and its own ``ROS_DOMAIN_ID``, waits until the
-graph is connected, runs the episodes (seeds ``--seed-base + k``, by default the offline
-evaluation's seeds), prints per-episode success, E and C and a summary, stops everything
-(SIGINT, then SIGTERM, then SIGKILL), reads the MCAP back and plots the run to a PNG. Exits
-non-zero if a node failed.
+The command line of ``et_graph.run`` (the library: ``et_graph.graph``): per-episode success, E
+and C, a summary, the MCAP read back and plotted. Exits 1 if a node failed, 2 for a bad policy
+or task file.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
-from dataclasses import asdict
 from pathlib import Path
 
-from et_graph.graph import (  # noqa: F401 - re-exported for older callers
-    REQUEST_BUDGET_S,
-    EpisodeReport,
-    Graph,
-    GraphOptions,
-    executable,
-    plot_run,
-    read_recording,
-)
+from et_graph.run import main
 
 ROOT = Path(__file__).resolve().parent.parent
 
-
-def main(argv: list[str] | None = None) -> int:
-    from et_core.evaluate import EVAL_SEED_BASE
-    from et_core.mocap import POSE_RELIABILITY_CHOICES
-
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--task", default="pushing")
-    parser.add_argument("--policy", default=str(ROOT / "policies" / "pushing-event"))
-    parser.add_argument(
-        "--comm-mode",
-        default=None,
-        help="check the policy was trained with this mode (event/high/low/none)",
-    )
-    parser.add_argument("--episodes", type=int, default=3)
-    parser.add_argument("--seed-base", type=int, default=EVAL_SEED_BASE)
-    parser.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
-    parser.add_argument("--speed", type=float, default=1.0, help="realtime: multiple of real time")
-    parser.add_argument("--mocap-rate", type=float, default=120.0)
-    parser.add_argument("--domain-id", type=int, default=None)
-    parser.add_argument("--out", default=str(ROOT / "runs" / "graph"))
-    parser.add_argument("--no-record", action="store_true")
-    parser.add_argument("--teams", type=int, default=1, help="teams of N robots in one world")
-    parser.add_argument(
-        "--goal",
-        type=float,
-        nargs=2,
-        default=None,
-        metavar=("X", "Y"),
-        help="goal [m] instead of the task's (the policy was trained for that)",
-    )
-    parser.add_argument("--agents-per-process", type=int, default=1)
-    parser.add_argument(
-        "--pose-reliability",
-        default="best_effort",
-        choices=POSE_RELIABILITY_CHOICES,
-        help="mocap pose QoS (reliable: no sample lost, lockstep = offline exactly)",
-    )
-    args = parser.parse_args(argv)
-
-    from et_core.config import load_task_config
-    from et_core.policy import PolicyError, load_policy
-
-    # Check what the nodes will load here, so a bad file is one line, not a node's log entry.
-    try:
-        task_config = load_task_config(args.task)
-        policy = load_policy(args.policy, task_config)
-    except (PolicyError, ValueError, KeyError, OSError) as error:
-        print(f"run_graph: {error}", file=sys.stderr)
-        return 2
-    if args.comm_mode and policy.comm_mode != args.comm_mode:
-        print(
-            f"run_graph: {args.policy} was trained with comm mode {policy.comm_mode}, "
-            f"not {args.comm_mode}",
-            file=sys.stderr,
-        )
-        return 2
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    record = None if args.no_record else str(out / "run.mcap")
-    options = GraphOptions(
-        task=args.task,
-        policy=args.policy,
-        mode=args.mode,
-        speed=args.speed,
-        mocap_rate_hz=args.mocap_rate,
-        domain_id=args.domain_id,
-        record=record,
-        log_dir=str(out / "logs"),
-        teams=args.teams,
-        agents_per_process=args.agents_per_process,
-        pose_reliability=args.pose_reliability,
-    )
-    graph = Graph(options)
-    reports: list[EpisodeReport] = []
-    failure = None
-    try:
-        graph.start()
-        print(f"run_graph: domain {graph.domain_id}, loopback only; waiting for the graph ...")
-        graph.wait_ready()
-        if args.goal:
-            graph.set_goal(*args.goal)
-        for k in range(args.episodes):
-            report = graph.run_episode(k, args.seed_base + k)
-            reports.append(report)
-            print(
-                f"episode {k:3d} seed {report.seed}: success {int(report.success)}  "
-                f"E {report.performance:8.2f}  C {report.comm_cost:5d}  "
-                f"final distance {report.final_distance_m:.3f} m  ({report.wall_s:.1f} s)"
-                + (f"  lost agents {report.lost_agents}" if report.lost_agents else ""),
-                flush=True,
-            )
-    except (RuntimeError, TimeoutError) as error:
-        failure = str(error)
-        print(f"run_graph: {error}", file=sys.stderr)
-    finally:
-        codes = graph.stop()
-    bad = {name: code for name, code in codes.items() if code not in (0, None)}
-    if reports:
-        n = len(reports)
-        print(
-            f"summary: {n} episodes, success {sum(r.success for r in reports) / n:.2f}, "
-            f"mean E {sum(r.performance for r in reports) / n:.2f}, "
-            f"mean C {sum(r.comm_cost for r in reports) / n:.1f}"
-        )
-        (out / "episodes.json").write_text(json.dumps([asdict(r) for r in reports], indent=2))
-    if record and Path(record).exists():
-        recording = read_recording(record)
-        print("recorded:", ", ".join(f"{t} {c}" for t, c in sorted(recording["counts"].items())))
-        plot_run(
-            recording,
-            tuple(graph.config.episode.goal_m),
-            out / "run.png",
-            reports,
-            graph.config.success_radius_m,
-        )
-        print(f"wrote {record} and {out / 'run.png'}")
-    if bad:
-        print(
-            f"run_graph: nodes exited with errors: {bad}; logs in {options.log_dir}",
-            file=sys.stderr,
-        )
-    return 1 if (bad or failure) else 0
-
-
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(main(root=ROOT))

@@ -3,137 +3,18 @@
     python scripts/ship_policy.py runs/pushing-event-s0 pushing-event [--episodes 1000]
     python scripts/ship_policy.py policies/pushing-event pushing-event   # re-evaluate in place
 
-Copies the run's best-validated weights (``policy-best/``, chosen by the trainer's periodic
-evaluations on the validation seeds; ``policy/``, the final weights, with ``--final`` or when a run
-has no ``policy-best/``) and ``log.csv``, evaluates the policy on
-``--episodes`` seeded episodes (the offline evaluation's seeds) and on the first
-``REGRESSION_EPISODES`` of them, and writes both into ``policy.json`` (``evaluation`` and
-``regression``). The regression block is what CI reproduces.
+The command line of ``et_core.ship`` (best-validated weights, log, evaluation and regression
+blocks in ``policy.json``, ``seeds.json`` for ``--seed-runs``), with this repository's
+``policies/`` as the default ``--policies-dir``.
 """
 
 from __future__ import annotations
 
-import argparse
-import dataclasses
-import json
-import math
-import shutil
 from pathlib import Path
 
-import torch
-from et_core.config import config_from_dict
-from et_core.envs import make_env
-from et_core.evaluate import evaluate
-from et_core.policy import layout_metadata, load_policy
-from et_core.runtime import export_runtime
+from et_core.ship import main
 
-REGRESSION_EPISODES = 200
 ROOT = Path(__file__).resolve().parent.parent
 
-
-def policy_source(run: Path, final: bool) -> Path:
-    """The policy directory to ship from a run (or a policy directory itself)."""
-    if (run / "policy.json").exists():
-        return run
-    if not final and (run / "policy-best" / "policy.json").exists():
-        return run / "policy-best"
-    return run / "policy"
-
-
-def exact_control_bounds(metadata: dict) -> None:
-    """Trainers before 2026-12-15 wrote the control bounds rounded to float32 (0.2000000030 for
-    0.2); write the task's exact bounds, which load_policy checks for equality."""
-    env = make_env(config_from_dict(metadata["task_config"]), 1, comm_mode=metadata["comm_mode"])
-    exact = layout_metadata(env, metadata["comm_mode"])
-    for key in ("control_low", "control_high"):
-        if not all(math.isclose(a, b, rel_tol=1e-7) for a, b in zip(metadata[key], exact[key])):
-            raise ValueError(f"{key} {metadata[key]} is not the task's {exact[key]}")
-        metadata[key] = exact[key]
-
-
-def exact_control_bounds_file(directory: Path) -> None:
-    path = directory / "policy.json"
-    metadata = json.loads(path.read_text())
-    exact_control_bounds(metadata)
-    path.write_text(json.dumps(metadata, indent=2) + "\n")
-
-
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("run_dir")
-    parser.add_argument("name")
-    parser.add_argument("--episodes", type=int, default=1000)
-    parser.add_argument("--final", action="store_true", help="ship the final, not the best")
-    parser.add_argument("--policies-dir", default=str(ROOT / "policies"), help="ship under here")
-    parser.add_argument(
-        "--seed-runs",
-        nargs="*",
-        default=[],
-        help="further training seeds' run dirs: evaluated into seeds.json, "
-        "their logs copied as log-s<seed>.csv",
-    )
-    args = parser.parse_args()
-    torch.set_num_threads(1)
-    run = Path(args.run_dir)
-    target = Path(args.policies_dir) / args.name
-    target.mkdir(parents=True, exist_ok=True)
-    source = policy_source(run, args.final)
-    shipped_from = None
-    if source.resolve() != target.resolve():  # else: re-evaluate a shipped policy in place
-        for name in ("actor.pt", "policy.json"):
-            shutil.copy2(source / name, target / name)
-        shutil.copy2(run / "log.csv", target / "log.csv")
-        shipped_from = str(source)
-    exact_control_bounds_file(target)  # on disk: load_policy below reads the file
-    metadata = json.loads((target / "policy.json").read_text())
-    config = config_from_dict(metadata["task_config"])
-    policy = load_policy(target, config)
-    full = evaluate(policy, config, policy.comm_mode, args.episodes)
-    regression = evaluate(policy, config, policy.comm_mode, REGRESSION_EPISODES)
-    metadata["evaluation"] = dataclasses.asdict(full)
-    metadata["regression"] = dataclasses.asdict(regression)
-    if shipped_from is not None:
-        metadata["shipped_from"] = shipped_from
-    (target / "policy.json").write_text(json.dumps(metadata, indent=2) + "\n")
-    export_runtime(target)  # the torch-free runtime a robot loads, from the shipped weights
-    seeds = []
-    for seed_run in [run, *map(Path, args.seed_runs)]:
-        chosen = policy_source(seed_run, args.final)
-        if chosen != source:
-            exact_control_bounds_file(chosen)
-        seed_policy = load_policy(chosen, config)
-        seed = seed_policy.metadata["seed"]
-        result = (
-            full
-            if seed_run == run
-            else evaluate(seed_policy, config, seed_policy.comm_mode, args.episodes)
-        )
-        seeds.append(
-            {
-                "seed": seed,
-                "success_rate": result.success_rate,
-                "mean_performance": result.mean_performance,
-                "mean_comm_cost": result.mean_comm_cost,
-                "episodes": args.episodes,
-                "env_steps": seed_policy.metadata["env_steps"],
-            }
-        )
-        if seed_run != run:
-            shutil.copy2(seed_run / "log.csv", target / f"log-s{seed}.csv")
-    if len(seeds) > 1:
-        (target / "seeds.json").write_text(json.dumps(seeds, indent=2) + "\n")
-        for row in seeds:
-            print(
-                f"  seed {row['seed']}: success {row['success_rate']:.3f}, "
-                f"E {row['mean_performance']:.2f}, C {row['mean_comm_cost']:.1f}"
-            )
-    lo, hi = full.success_ci95
-    print(
-        f"{args.name}: success {full.success_rate:.3f} [{lo:.3f}, {hi:.3f}], "
-        f"E {full.mean_performance:.2f}, C {full.mean_comm_cost:.1f} ({args.episodes} episodes)"
-    )
-    return 0
-
-
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(main(root=ROOT))

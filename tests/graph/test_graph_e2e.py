@@ -150,7 +150,7 @@ def test_policy_for_the_wrong_task_is_refused(tiny_transport_policy, tmp_path):
 @pytest.mark.parametrize("graph", ["reliable_poses"], indirect=True)
 def test_replay_reproduces_the_recorded_decisions(graph, tiny_pushing_policy, tmp_path):
     # Reliable poses: a recording with dropped samples replays different snapshots.
-    from replay import replay
+    from et_graph.replay import replay
 
     graph.wait_ready()
     graph.run_episode(0, SEED)

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 from et_graph.graph import Graph, GraphOptions
-from run_graph import ROOT
+
+ROOT = Path(__file__).resolve().parents[2]
 
 POLICIES = ROOT / "policies"
 

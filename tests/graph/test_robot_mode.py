@@ -15,17 +15,11 @@ from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.rollout import run_episodes
 from et_graph.graph import executable
-from run_robots import (
-    RigConfig,
-    RobotSpec,
-    launch_nodes,
-    preflight,
-    reset_estop,
-    start,
-    wait_agents,
-)
+from et_graph.rig import RigConfig, RobotSpec
+from et_graph.robots import launch_nodes, preflight, reset_estop, start, wait_agents
 
-POLICY = Path(__file__).resolve().parents[2] / "policies" / "pushing-event"
+ROOT = Path(__file__).resolve().parents[2]
+POLICY = ROOT / "policies" / "pushing-event"
 
 
 def rig_config(**changes) -> RigConfig:
@@ -268,7 +262,6 @@ def test_sigint_to_run_robots_stops_the_team_and_exits_0(tmp_path):
     import yaml
     from et_graph.graph import Graph, GraphOptions
     from geometry_msgs.msg import Twist
-    from run_graph import ROOT
 
     domain = random.Random().randint(100, 200)
     rig_file = tmp_path / "rig.yaml"

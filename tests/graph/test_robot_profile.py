@@ -4,6 +4,8 @@ profile (3.11)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 import torch
 from et_core.config import load_task_config
@@ -12,7 +14,8 @@ from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.rollout import run_episodes
 from et_graph.graph import Graph, GraphOptions, read_recording
-from run_graph import ROOT
+
+ROOT = Path(__file__).resolve().parents[2]
 
 ROBOT_ENV = ROOT / "scripts" / "robot_env.sh"
 ROBOT_INSTALL = ROOT / "ros_ws" / "install-robot"

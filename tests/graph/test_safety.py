@@ -85,14 +85,11 @@ def test_non_finite_command_is_zeroed():
 
 
 def test_rig_file_loads_and_rejects_unknown_keys(tmp_path):
-    import sys
     from pathlib import Path
 
     import yaml
     from et_core.config import ConfigError
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts"))
-    from run_robots import load_rig
+    from et_graph.rig import load_rig
 
     example = Path(__file__).resolve().parents[2] / "docs" / "rig.example.yaml"
     rig = load_rig(example)

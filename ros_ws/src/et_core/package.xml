@@ -14,6 +14,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <!-- et_core.reproduce (the Ray Tune driver); imported only there -->
+  <exec_depend>python3-ray-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

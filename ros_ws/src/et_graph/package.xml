@@ -14,6 +14,12 @@
   <exec_depend>et_sim</exec_depend>
   <exec_depend>et_server</exec_depend>
   <exec_depend>et_agent</exec_depend>
+  <!-- robot mode (et_graph.robots, et_graph.rig) and replay (et_graph.replay) -->
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <!-- launch/sim_graph.launch.py (apt and Docker installs; not on PyPI, so not in the venv) -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

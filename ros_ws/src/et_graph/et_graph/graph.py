@@ -4,8 +4,8 @@ the recording back (``Graph``, ``GraphOptions``, ``EpisodeReport``, ``read_recor
 Every node runs as its own process -- the executables colcon installed, found through the ament
 index (``<prefix>/lib/<pkg>/<exe>``, what ``ros2 run`` runs) -- with
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and its own ``ROS_DOMAIN_ID``. The command line is
-``scripts/run_graph.py``; robot mode (``scripts/run_robots.py``), replay, the benchmarks and the
-tests build on this.
+``scripts/run_graph.py`` (``et_graph.run``); robot mode (``et_graph.robots``), replay
+(``et_graph.replay``), the benchmarks and the tests build on this.
 """
 
 from __future__ import annotations

@@ -1,0 +1,266 @@
+"""Reproduce the shipped policies: every recipe x seed trained by Ray Tune, the best seed on
+validation shipped, the results page regenerated.
+
+    source scripts/env.sh
+    python scripts/reproduce.py                                   # 6 policies x seeds 0 1 2
+    python scripts/reproduce.py --policies pushing-event --seeds 0 1 2
+    python scripts/reproduce.py --search '{"actor_lr": [1e-4, 3e-4]}' --no-ship   # a grid
+    python scripts/reproduce.py --address HOST:6379               # an existing Ray cluster
+
+Each trial is ``et_core.train --recipe NAME --seed S`` (plus the search point's flags) in its own
+Ray worker with one CPU, writing ``runs/<name>-s<seed>[-<point>]/``; a trial whose checkpoint
+exists resumes it, so an interrupted reproduction continues where it stopped. Locally Ray starts
+in a network namespace of its own that has nothing but a loopback interface (``unshare -rn``; Ray's
+servers bind every interface, and there the only one is 127.0.0.1), with no dashboard and no usage
+reporting, ``--max-concurrent`` trainings at a time.
+Then, per policy, the seed whose best checkpoint scored highest on the validation seeds (never
+the evaluation seeds) is shipped with ``scripts/ship_policy.py`` (1000 evaluation episodes, every
+seed reported in ``seeds.json``), and ``scripts/make_results.py`` regenerates docs/results.md.
+The wall times go to ``policies/reproduce.json`` (shown on the results page).
+``main`` is the command line (``scripts/reproduce.py``; ``python -m et_core.reproduce`` runs it
+with the current directory as the repository).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+import shlex
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+NETNS_ENV = "ET_REPRODUCE_NETNS"
+"""Set (to 1) in the re-executed process that runs inside the loopback-only namespace."""
+
+
+def bring_up_loopback() -> None:
+    """``ip link set lo up`` without iproute2: a new network namespace starts with lo down."""
+    import fcntl
+    import socket
+    import struct
+
+    siocgifflags, siocsifflags, iff_up = 0x8913, 0x8914, 0x1
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        request = struct.pack("16sh", b"lo", 0)
+        flags = struct.unpack("16sh", fcntl.ioctl(sock, siocgifflags, request))[1]
+        fcntl.ioctl(sock, siocsifflags, struct.pack("16sh", b"lo", flags | iff_up))
+
+
+def in_loopback_namespace(argv: list[str], command: list[str]) -> int:
+    """Re-run this command line (``command``: how to start it, e.g. ``[python, script]``) with
+    ``argv`` inside a new user + network namespace (loopback only); its rc."""
+    command = ["unshare", "--map-root-user", "--net", *command, *argv]
+    try:
+        return subprocess.run(command, env={**os.environ, NETNS_ENV: "1"}, check=False).returncode
+    except FileNotFoundError:
+        print(
+            "reproduce: `unshare` (util-linux) is needed to keep the local Ray cluster on "
+            "loopback; install it or pass --address of a cluster",
+            file=sys.stderr,
+        )
+        return 2
+
+
+def trial_dir(runs: Path, name: str, seed: int, point: dict[str, Any]) -> Path:
+    """``runs/<name>-s<seed>`` (plus ``-<key>=<value>`` per search key)."""
+    tag = "".join(f"-{key}={value}" for key, value in sorted(point.items()))
+    return runs / f"{name}-s{seed}{tag}"
+
+
+def train_trial(param: dict[str, Any]) -> None:
+    """One Ray Tune trial (``param["trial"]``: name, seed, point, out, extra): train a recipe at
+    a seed, reporting every log row to Tune."""
+    import torch
+    from ray import tune
+
+    from et_core import train
+
+    config = param["trial"]
+    torch.set_num_threads(1)
+    out = Path(config["out"])
+    argv = ["--recipe", config["name"], "--seed", str(config["seed"]), "--out", str(out)]
+    for key, value in config["point"].items():
+        argv += [f"--{key.replace('_', '-')}", str(value)]
+    argv += list(config["extra"]) + ["--no-progress"]
+    if (out / "checkpoint.pt").exists():
+        argv.append("--resume")
+    args = train.parse_args(argv)
+
+    def report(row: dict[str, Any]) -> None:
+        tune.report({k: v for k, v in row.items() if isinstance(v, (int, float))})
+
+    train.run(args, on_row=report)
+
+
+def best_on_validation(run_dirs: list[Path]) -> Path:
+    """The run whose best checkpoint (``policy-best/``) scored highest on validation: success,
+    then E (the trainer's own ranking)."""
+
+    def score(run: Path) -> tuple[float, float]:
+        path = run / "policy-best" / "policy.json"
+        if not path.exists():
+            return (-1.0, -float("inf"))
+        validation = json.loads(path.read_text())["validation"]
+        return (validation["success_rate"], validation["mean_performance"])
+
+    return max(run_dirs, key=score)
+
+
+def ship_all(
+    args: argparse.Namespace,
+    trials: list[dict[str, Any]],
+    runs: Path,
+    record: dict[str, Any],
+    root: Path,
+) -> None:
+    """Ship every policy from its trained seeds (best on validation) with the repository
+    ``root``'s ``scripts/ship_policy.py``, write ``reproduce.json`` and regenerate the results
+    page (``scripts/make_results.py``)."""
+    ship_start = time.perf_counter()
+    names = [n for n in args.policies if any(t["name"] == n for t in trials)]
+    for name in names:
+        run_dirs = [Path(t["out"]) for t in trials if t["name"] == name]
+        best = best_on_validation(run_dirs)
+        others = [str(r) for r in run_dirs if r != best]
+        ship = [sys.executable, str(root / "scripts" / "ship_policy.py"), str(best), name]
+        ship += ["--episodes", str(args.episodes), "--policies-dir", args.policies_dir]
+        subprocess.run([*ship, "--seed-runs", *others], check=True)
+    record["ship_wall_s"] = round(time.perf_counter() - ship_start, 1)
+    record["policies"] = names
+    record["seeds"] = args.seeds
+    # Each training's own wall time [s] (its trainer's clock).
+    record["runs"] = {
+        t["out"].rsplit("/", 1)[-1]: json.loads(
+            (Path(t["out"]) / "policy" / "policy.json").read_text()
+        )["wall_time_s"]
+        for t in trials
+        if (Path(t["out"]) / "policy" / "policy.json").exists()
+    }
+    path = Path(args.policies_dir) / "reproduce.json"
+    path.write_text(json.dumps(record, indent=2) + "\n")
+    if not args.no_results:
+        results = [sys.executable, str(root / "scripts" / "make_results.py")]
+        results += ["--policies", args.policies_dir, "--runs", str(runs)]
+        subprocess.run([*results, "--episodes", str(args.episodes)], check=True)
+
+
+def main(
+    argv: list[str] | None = None,
+    *,
+    root: Path | None = None,
+    command: list[str] | None = None,
+) -> int:
+    """The reproduction's command line. ``root`` is the repository (default: the current
+    directory): ``--runs`` and ``--policies-dir`` default under it, and its scripts ship the
+    policies and write the results page. ``command`` starts this command line again (inside the
+    loopback-only namespace; default ``python -m et_core.reproduce``). 0: done; 1: a trial
+    failed; 2: a bad ``--search`` or no ``unshare``."""
+    from et_core.recipes import RECIPES
+
+    root = Path.cwd() if root is None else root
+    command = [sys.executable, "-m", "et_core.reproduce"] if command is None else command
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--policies", nargs="+", default=list(RECIPES), choices=list(RECIPES))
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument(
+        "--search",
+        default="{}",
+        help='JSON grid of MADDPG/train flags, e.g. {"actor_lr": [1e-4, 3e-4]}',
+    )
+    parser.add_argument("--address", default=None, help="Ray cluster address (default: local)")
+    parser.add_argument("--max-concurrent", type=int, default=2, help="trainings at a time")
+    parser.add_argument("--runs", default=str(root / "runs"), help="run directories go here")
+    parser.add_argument("--policies-dir", default=str(root / "policies"))
+    parser.add_argument("--no-ship", action="store_true", help="train only")
+    parser.add_argument(
+        "--ship-only",
+        action="store_true",
+        help="no training: ship from the trials' run directories that have a policy",
+    )
+    parser.add_argument(
+        "--no-results", action="store_true", help="ship, but do not regenerate docs/results.md"
+    )
+    parser.add_argument("--episodes", type=int, default=1000, help="evaluation episodes")
+    parser.add_argument(
+        "--train-args",
+        default="",
+        help="extra et_core.train flags for every trial (after the recipe), e.g. for a smoke run",
+    )
+    raw_argv = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(raw_argv)
+    if not args.address and not args.ship_only and os.environ.get(NETNS_ENV) != "1":
+        return in_loopback_namespace(raw_argv, command)
+    try:
+        search = json.loads(args.search)
+        if not isinstance(search, dict) or not all(isinstance(v, list) for v in search.values()):
+            raise ValueError("want an object of lists")
+    except ValueError as error:
+        print(f"reproduce: --search is not a JSON grid ({error})", file=sys.stderr)
+        return 2
+    points = [dict(zip(search, values)) for values in itertools.product(*search.values())]
+    runs = Path(args.runs).resolve()
+    runs.mkdir(parents=True, exist_ok=True)
+
+    trials = [
+        {
+            "name": name,
+            "seed": seed,
+            "point": point,
+            "out": str(trial_dir(runs, name, seed, point)),
+            "extra": shlex.split(args.train_args),
+        }
+        for name in args.policies
+        for seed in args.seeds
+        for point in points
+    ]
+    if args.ship_only:
+        done = [t for t in trials if (Path(t["out"]) / "policy-best" / "policy.json").exists()]
+        record = {"train_wall_s": None, "trials": len(done), "ship_only": True}
+        ship_all(args, done, runs, record, root)
+        return 0
+
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # no usage reports leave the machine
+    import ray
+    from ray import tune
+
+    if args.address:
+        ray.init(address=args.address)
+    else:
+        bring_up_loopback()  # the namespace's only interface; the node's address is 127.0.0.1
+        ray.init(
+            num_cpus=args.max_concurrent,
+            include_dashboard=False,
+            _node_ip_address="127.0.0.1",
+            configure_logging=False,
+            log_to_driver=False,
+        )
+    start = time.perf_counter()
+    tuner = tune.Tuner(
+        tune.with_resources(train_trial, {"cpu": 1}),
+        param_space={"trial": tune.grid_search(trials)},
+        tune_config=tune.TuneConfig(max_concurrent_trials=args.max_concurrent),
+        run_config=tune.RunConfig(name="reproduce", storage_path=str(runs / "ray"), verbose=1),
+    )
+    results = tuner.fit()
+    train_wall_s = time.perf_counter() - start
+    ray.shutdown()
+    failed = [r for r in results if r.error is not None]
+    for result in failed:
+        print(f"reproduce: trial failed: {result.error}", file=sys.stderr)
+    record: dict[str, Any] = {"train_wall_s": round(train_wall_s, 1), "trials": len(trials)}
+    if not args.no_ship and not failed:
+        ship_all(args, trials, runs, record, root)
+    print(
+        f"reproduce: {len(trials)} trainings in {train_wall_s / 60:.1f} min"
+        + (f", {len(failed)} failed" if failed else "")
+    )
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

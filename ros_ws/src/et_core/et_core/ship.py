@@ -1,0 +1,159 @@
+"""Ship a trained policy: copy it under policies/<name>/ with its log and measured results.
+
+    python scripts/ship_policy.py runs/pushing-event-s0 pushing-event [--episodes 1000]
+    python scripts/ship_policy.py policies/pushing-event pushing-event   # re-evaluate in place
+
+Copies the run's best-validated weights (``policy-best/``, chosen by the trainer's periodic
+evaluations on the validation seeds; ``policy/``, the final weights, with ``--final`` or when a run
+has no ``policy-best/``) and ``log.csv``, evaluates the policy on
+``--episodes`` seeded episodes (the offline evaluation's seeds) and on the first
+``REGRESSION_EPISODES`` of them, and writes both into ``policy.json`` (``evaluation`` and
+``regression``). The regression block is what CI reproduces. Further training seeds
+(``--seed-runs``) are evaluated into ``seeds.json``. ``ship`` does it; ``main`` is the command
+line (``scripts/ship_policy.py``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import shutil
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from et_core.config import config_from_dict
+from et_core.envs import make_env
+from et_core.evaluate import EvalResult, evaluate
+from et_core.policy import layout_metadata, load_policy
+from et_core.runtime import export_runtime
+
+REGRESSION_EPISODES = 200
+
+
+def policy_source(run: Path, final: bool) -> Path:
+    """The policy directory to ship from a run (or a policy directory itself)."""
+    if (run / "policy.json").exists():
+        return run
+    if not final and (run / "policy-best" / "policy.json").exists():
+        return run / "policy-best"
+    return run / "policy"
+
+
+def exact_control_bounds(metadata: dict) -> None:
+    """Trainers before 2026-12-15 wrote the control bounds rounded to float32 (0.2000000030 for
+    0.2); write the task's exact bounds, which load_policy checks for equality."""
+    env = make_env(config_from_dict(metadata["task_config"]), 1, comm_mode=metadata["comm_mode"])
+    exact = layout_metadata(env, metadata["comm_mode"])
+    for key in ("control_low", "control_high"):
+        if not all(math.isclose(a, b, rel_tol=1e-7) for a, b in zip(metadata[key], exact[key])):
+            raise ValueError(f"{key} {metadata[key]} is not the task's {exact[key]}")
+        metadata[key] = exact[key]
+
+
+def exact_control_bounds_file(directory: Path) -> None:
+    """``exact_control_bounds`` on ``directory/policy.json``, in place."""
+    path = directory / "policy.json"
+    metadata = json.loads(path.read_text())
+    exact_control_bounds(metadata)
+    path.write_text(json.dumps(metadata, indent=2) + "\n")
+
+
+def ship(
+    run: Path,
+    target: Path,
+    episodes: int,
+    final: bool = False,
+    seed_runs: list[Path] | None = None,
+) -> tuple[EvalResult, list[dict[str, Any]]]:
+    """Ship ``run``'s policy to ``target`` (or re-evaluate ``target`` in place), evaluated on
+    ``episodes`` episodes; the evaluation and one row per training seed (``run`` first, then
+    ``seed_runs``; ``seeds.json`` is written when there are several)."""
+    target.mkdir(parents=True, exist_ok=True)
+    source = policy_source(run, final)
+    shipped_from = None
+    if source.resolve() != target.resolve():  # else: re-evaluate a shipped policy in place
+        for name in ("actor.pt", "policy.json"):
+            shutil.copy2(source / name, target / name)
+        shutil.copy2(run / "log.csv", target / "log.csv")
+        shipped_from = str(source)
+    exact_control_bounds_file(target)  # on disk: load_policy below reads the file
+    metadata = json.loads((target / "policy.json").read_text())
+    config = config_from_dict(metadata["task_config"])
+    policy = load_policy(target, config)
+    full = evaluate(policy, config, policy.comm_mode, episodes)
+    regression = evaluate(policy, config, policy.comm_mode, REGRESSION_EPISODES)
+    metadata["evaluation"] = dataclasses.asdict(full)
+    metadata["regression"] = dataclasses.asdict(regression)
+    if shipped_from is not None:
+        metadata["shipped_from"] = shipped_from
+    (target / "policy.json").write_text(json.dumps(metadata, indent=2) + "\n")
+    export_runtime(target)  # the torch-free runtime a robot loads, from the shipped weights
+    seeds = []
+    for seed_run in [run, *(seed_runs or [])]:
+        chosen = policy_source(seed_run, final)
+        if chosen != source:
+            exact_control_bounds_file(chosen)
+        seed_policy = load_policy(chosen, config)
+        seed = seed_policy.metadata["seed"]
+        result = (
+            full
+            if seed_run == run
+            else evaluate(seed_policy, config, seed_policy.comm_mode, episodes)
+        )
+        seeds.append(
+            {
+                "seed": seed,
+                "success_rate": result.success_rate,
+                "mean_performance": result.mean_performance,
+                "mean_comm_cost": result.mean_comm_cost,
+                "episodes": episodes,
+                "env_steps": seed_policy.metadata["env_steps"],
+            }
+        )
+        if seed_run != run:
+            shutil.copy2(seed_run / "log.csv", target / f"log-s{seed}.csv")
+    if len(seeds) > 1:
+        (target / "seeds.json").write_text(json.dumps(seeds, indent=2) + "\n")
+    return full, seeds
+
+
+def main(argv: list[str] | None = None, *, root: Path | None = None) -> int:
+    """The command line; prints each seed's and the shipped policy's results. ``root`` is the
+    repository (default: the current directory): ``--policies-dir`` defaults to
+    ``<root>/policies``."""
+    root = Path.cwd() if root is None else root
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run_dir")
+    parser.add_argument("name")
+    parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--final", action="store_true", help="ship the final, not the best")
+    parser.add_argument("--policies-dir", default=str(root / "policies"), help="ship under here")
+    parser.add_argument(
+        "--seed-runs",
+        nargs="*",
+        default=[],
+        help="further training seeds' run dirs: evaluated into seeds.json, "
+        "their logs copied as log-s<seed>.csv",
+    )
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    target = Path(args.policies_dir) / args.name
+    full, seeds = ship(
+        Path(args.run_dir), target, args.episodes, args.final, [Path(r) for r in args.seed_runs]
+    )
+    if len(seeds) > 1:
+        for row in seeds:
+            print(
+                f"  seed {row['seed']}: success {row['success_rate']:.3f}, "
+                f"E {row['mean_performance']:.2f}, C {row['mean_comm_cost']:.1f}"
+            )
+    lo, hi = full.success_ci95
+    print(
+        f"{args.name}: success {full.success_rate:.3f} [{lo:.3f}, {hi:.3f}], "
+        f"E {full.mean_performance:.2f}, C {full.mean_comm_cost:.1f} ({args.episodes} episodes)"
+    )
+    return 0
