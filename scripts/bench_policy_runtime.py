@@ -39,9 +39,9 @@ STARTUP = {
 def recorded_observations(policy_dir: str, count: int):
     import torch
     from et_core.config import load_task_config
-    from et_core.envs import make_env
     from et_core.evaluate import EVAL_SEED_BASE
     from et_core.policy import load_policy
+    from et_core.tasks import make_env
 
     policy = load_policy(policy_dir)
     config = load_task_config(policy.metadata["task"])

@@ -16,7 +16,7 @@ import time
 
 import torch
 from et_core.config import load_task_config
-from et_core.envs import make_env
+from et_core.tasks import make_env
 
 
 def time_pushing(batch: int, compile_env: bool, steps: int, repeats: int) -> float:

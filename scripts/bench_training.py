@@ -20,8 +20,8 @@ from pathlib import Path
 
 import torch
 from et_core.config import load_task_config
-from et_core.envs import make_env
 from et_core.maddpg import MADDPG, MADDPGConfig, ReplayBuffer
+from et_core.tasks import make_env
 
 ROOT = Path(__file__).resolve().parent.parent
 

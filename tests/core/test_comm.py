@@ -5,9 +5,8 @@ from __future__ import annotations
 import pytest
 import torch
 from et_core.comm import MASKED_VALUE, masked_fields, receive_mask
-from et_core.envs import make_env
-from et_core.heuristics import heuristic_for
 from et_core.rollout import run_episodes
+from et_core.tasks import heuristic_for, make_env
 
 
 def test_mask_is_outer_product_of_thresholds():

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import pytest
 import yaml
-from et_core.config import CONFIG_DIR, ConfigError, config_from_dict, load_task_config
+from et_core.config import SHIPPED_CONFIGS, ConfigError, config_from_dict, load_task_config
 
 
 def _raw(task: str) -> dict:
-    return yaml.safe_load((CONFIG_DIR / f"{task}.yaml").read_text())
+    return yaml.safe_load(SHIPPED_CONFIGS[task].read_text())
 
 
 def test_real_configs_carry_the_paper_values(pushing, transport):
@@ -82,16 +85,33 @@ def test_missing_file_is_reported(tmp_path):
         load_task_config(tmp_path / "nope.yaml")
 
 
-def test_the_task_registry_covers_every_task_schema():
-    from et_core.config import _SCHEMAS, TASK_NAMES
-    from et_core.envs import make_env
-    from et_core.heuristics import heuristic_for
-    from et_core.tasks import TASKS
+def test_the_task_registry_covers_every_task_folder():
+    from et_core.config import TASKS_DIR
+    from et_core.tasks import TASKS, heuristic_for, make_env
 
-    assert set(TASKS) == set(TASK_NAMES) == set(_SCHEMAS)
+    assert set(TASKS) == {path.parent.name for path in TASKS_DIR.glob("*/__init__.py")}
+    for name, path in SHIPPED_CONFIGS.items():  # every shipped config is in its task's folder
+        assert load_task_config(name).task == path.parent.name, path
     for name, task in TASKS.items():
-        assert task.config_class is _SCHEMAS[name]
+        assert SHIPPED_CONFIGS[name] == TASKS_DIR / name / f"{name}.yaml"  # its paper setting
+        assert type(load_task_config(name)) is task.config_class
         env = make_env(name, 2)
         assert type(env) is task.env_class
         actions = heuristic_for(env)(env.reset([0, 1]), env)
         assert actions.shape == (2, env.num_agents, env.action_dim)
+
+
+def test_configs_and_the_registry_import_without_torch():
+    """The robot profile (no torch) loads task configs and pushing's observation code."""
+    code = (
+        "import sys; sys.modules['torch'] = None\n"
+        "import et_core.tasks, et_core.tasks.pushing.estimate, et_core.tasks.pushing.fields\n"
+        "from et_core.config import load_task_config\n"
+        "for name in ('transport', 'pushing', 'pushing-dr'): load_task_config(name)\n"
+        "print('ok')\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "ok"

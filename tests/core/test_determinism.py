@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import torch
-from et_core.envs import make_env
-from et_core.heuristics import heuristic_for
 from et_core.rollout import run_episodes
+from et_core.tasks import heuristic_for, make_env
 
 
 def _random_policy(seed: int):

@@ -14,8 +14,7 @@ sys.modules['rclpy'] = None  # any 'import rclpy' now raises ImportError
 import importlib, pkgutil, et_core
 for info in pkgutil.walk_packages(et_core.__path__, 'et_core.'):
     importlib.import_module(info.name)
-from et_core.envs import make_env
-from et_core.heuristics import heuristic_for
+from et_core.tasks import heuristic_for, make_env
 from et_core.rollout import run_episodes
 env = make_env('pushing', 2, comm_mode='high')
 batch = run_episodes(env, heuristic_for(env), [0, 1])

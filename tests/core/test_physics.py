@@ -6,9 +6,9 @@ import dataclasses
 
 import torch
 from et_core.config import load_task_config
-from et_core.envs import make_env
-from et_core.envs.pushing import PushingEnv
-from et_core.physics import circle_circle_forces, circle_square_contact
+from et_core.tasks import make_env
+from et_core.tasks.pushing.env import PushingEnv
+from et_core.tasks.pushing.physics import circle_circle_forces, circle_square_contact
 
 
 def test_transport_payload_pushed_then_released_comes_to_rest(transport):

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import torch
 from et_core.config import ConfigError, config_to_dict, load_task_config
-from et_core.envs import make_env
-from et_core.randomization import NO_FAILURE, answer_losses, draw_episode, pose_noise
+from et_core.tasks import make_env
+from et_core.tasks.pushing.randomization import NO_FAILURE, answer_losses, draw_episode, pose_noise
 
 SEEDS = range(2_000_000_000, 2_000_000_400)  # not evaluation or validation seeds
 

@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 import torch
 from et_core.config import load_task_config
-from et_core.envs import make_env
 from et_core.evaluate import EVAL_SEED_BASE
 from et_core.layout import PolicyError
 from et_core.policy import load_policy
 from et_core.runtime import RUNTIME_METADATA, RUNTIME_WEIGHTS, load_runtime
+from et_core.tasks import make_env
 
 POLICIES = Path(__file__).resolve().parents[2] / "policies"
 

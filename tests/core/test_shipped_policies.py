@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from et_core.config import config_from_dict, load_task_config
-from et_core.envs import make_env
 from et_core.evaluate import evaluate
 from et_core.policy import layout_metadata, load_policy
+from et_core.tasks import make_env
 
 POLICIES = Path(__file__).resolve().parents[2] / "policies"
 SHIPPED = sorted(p.parent for p in POLICIES.glob("*/policy.json"))

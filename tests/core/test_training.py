@@ -166,7 +166,7 @@ def test_train_cli_end_to_end(tmp_path):
         (float(r["eval_success"]), float(r["eval_performance"])) for r in rows if r["eval_success"]
     ]
     assert (best["success_rate"], best["mean_performance"]) == pytest.approx(max(logged))
-    from et_core.envs import make_env
+    from et_core.tasks import make_env
 
     batch = run_episodes(make_env(config, 2, comm_mode="event"), policy, [0, 1])
     assert torch.isfinite(batch.performance).all()
@@ -491,8 +491,8 @@ def test_log_reports_throughput_and_replay_ratio(tmp_path):
 
 
 def test_replay_buffer_rebuilds_the_observations_exactly():
-    from et_core.envs import make_env
     from et_core.maddpg import ReplayBuffer
+    from et_core.tasks import make_env
 
     config = load_task_config("pushing", {"timing.episode_steps": 30})
     env = make_env(config, 3, comm_mode="event")
@@ -534,8 +534,8 @@ def test_binary_gate_leaves_the_run_time_policy_eqs_2_to_4():
     """Trained with sampled requests, the deterministic policy requests exactly where its logit
     is positive: w = [c > 0], z = [d > 0] of eqs. (2)-(3), masking as eq. (4)."""
     from et_core.comm import receive_mask
-    from et_core.envs import make_env
     from et_core.maddpg import MADDPG
+    from et_core.tasks import make_env
 
     env = make_env(load_task_config("pushing"), 64, comm_mode="event")
     torch.manual_seed(0)
@@ -557,8 +557,8 @@ def test_exact_request_cost_is_the_rewards_request_term_with_its_gradient():
     """``exact_request_cost``: the learner's own-request reward is exactly the eq. (5) term of
     the environment's reward for the sampled requests (times the reward scale), and its
     gradient lowers every request logit."""
-    from et_core.envs import make_env
     from et_core.maddpg import MADDPG
+    from et_core.tasks import make_env
 
     env = make_env(load_task_config("pushing"), 32, comm_mode="event")
     config = dataclasses.replace(LEARNING, exact_request_cost=True)
@@ -667,10 +667,10 @@ def test_never_request_self_fixes_own_requests_off_everywhere(tmp_path):
     """The actor's c_ii is constant: no sampled, deterministic, saved or exported policy ever
     requests its own fields, and the numpy runtime computes the same actions."""
     import numpy as np
-    from et_core.envs import make_env
     from et_core.maddpg import MADDPG, sample_gate
     from et_core.policy import save_policy
     from et_core.runtime import load_runtime
+    from et_core.tasks import make_env
 
     env = make_env(load_task_config("pushing"), 64, comm_mode="event")
     config = MADDPGConfig(comm_gate="binary", never_request_self=True, hidden=16, layers=2)
@@ -754,8 +754,8 @@ def test_request_logit_init_starts_the_team_informed():
     """request_logit_init sets the initial bias of every c, d output (of the actor and its
     target): with 3.0 about sigmoid(3) = 95% of the requests are sampled on, with the default
     about half; the control outputs keep PyTorch's initialisation."""
-    from et_core.envs import make_env
     from et_core.maddpg import MADDPG
+    from et_core.tasks import make_env
 
     env = make_env(load_task_config("pushing"), 256, comm_mode="event")
     obs = env.reset(list(range(256)))
@@ -781,8 +781,8 @@ def test_warm_start_from_a_high_rate_run_keeps_its_control_and_values(tmp_path):
     """An event learner warm-started from a high-rate learner acts as it (same u), requests
     every field at first (request_logit_init > 0), and its critics give the source's Q
     whatever the requests; a checkpoint of another task is refused by shape."""
-    from et_core.envs import make_env
     from et_core.maddpg import MADDPG
+    from et_core.tasks import make_env
 
     config = load_task_config("pushing")
     high_env = make_env(config, 8, comm_mode="high")
@@ -810,3 +810,12 @@ def test_warm_start_from_a_high_rate_run_keeps_its_control_and_values(tmp_path):
     other = MADDPG(t_env.num_agents, t_env.obs_dim, t_env.state_dim, t_env.action_dim, 2, maddpg)
     with pytest.raises(ValueError, match="shape|state"):
         event.warm_start(other.state_dict())
+
+
+def test_a_recipe_names_its_warm_start_by_the_runs_seed():
+    """``{seed}`` in --init-from is this run's seed (the source run of the same seed)."""
+    from et_core.train import parse_args
+
+    args = parse_args(["--out", "o", "--seed", "2", "--init-from", "runs/a-s{seed}/checkpoint.pt"])
+    assert args.init_from == "runs/a-s2/checkpoint.pt"
+    assert parse_args(["--out", "o"]).init_from == ""

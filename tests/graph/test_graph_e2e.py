@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import torch
 from et_core.config import load_task_config
-from et_core.envs import make_env
 from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.rollout import run_episodes
+from et_core.tasks import make_env
 from et_graph.graph import Graph, GraphOptions, executable, read_recording
 from mcap_ros2.reader import read_ros2_messages
 

@@ -9,10 +9,11 @@ import pytest
 import torch
 from et_agent.agent_logic import AgentLogic
 from et_core.config import load_task_config
-from et_core.envs import make_env
-from et_core.heuristics import pushing_heuristic
+from et_core.layout import assemble_observation
 from et_core.mocap import REJECTION_REASONS, PoseRejected, PoseTrack
-from et_core.observation import WorldEstimate, assemble_observation
+from et_core.tasks import make_env
+from et_core.tasks.pushing.estimate import WorldEstimate
+from et_core.tasks.pushing.heuristic import pushing_heuristic
 from et_server.server_logic import ObservationServer, Snapshot
 from et_sim.sim_logic import PushingSimulation, mocap_stamps
 from et_sim.world import PushingWorld
@@ -100,7 +101,7 @@ def test_both_simulators_clamp_commands_to_the_exact_bounds(pushing):
 
 
 def test_rigid_contacts_keep_robots_out_of_the_payload(pushing):
-    from et_core.physics import circle_square_contact
+    from et_core.tasks.pushing.physics import circle_square_contact
 
     world = PushingWorld(pushing, "rigid")
     world.reset(0)
@@ -266,9 +267,9 @@ def test_a_single_bad_sample_cannot_freeze_a_track(pushing):
 
 
 def test_agent_schedules_and_event_requests(pushing, tmp_path):
-    from et_core.envs import make_env as _make
     from et_core.networks import Actor
     from et_core.policy import load_policy, save_policy
+    from et_core.tasks import make_env as _make
 
     env = _make(pushing, 1, comm_mode="event")
     torch.manual_seed(0)

@@ -10,10 +10,10 @@ from pathlib import Path
 
 import pytest
 from et_core.config import load_task_config
-from et_core.envs import make_env
 from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.rollout import run_episodes
+from et_core.tasks import make_env
 from et_graph.graph import executable
 from et_graph.rig import RigConfig, RobotSpec
 from et_graph.robots import launch_nodes, preflight, reset_estop, start, wait_agents

@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 import torch
 from et_core.config import load_task_config
-from et_core.envs import make_env
 from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.rollout import run_episodes
+from et_core.tasks import make_env
 from et_graph.graph import Graph, GraphOptions, read_recording
 
 ROOT = Path(__file__).resolve().parents[2]

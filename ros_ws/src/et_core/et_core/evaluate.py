@@ -16,8 +16,8 @@ from dataclasses import asdict, dataclass
 import torch
 
 from et_core.config import TaskConfig, config_from_dict, load_task_config
-from et_core.envs import make_env
 from et_core.rollout import Policy, run_episodes
+from et_core.tasks import heuristic_for, make_env
 
 EVAL_SEED_BASE = 1_000_000_000
 VALIDATION_SEED_BASE = 1_500_000_000
@@ -103,8 +103,6 @@ def main(argv: list[str] | None = None) -> int:
     rows = {}
     for name in args.policies:
         if name.startswith("heuristic:"):
-            from et_core.heuristics import heuristic_for
-
             config = load_task_config(name.split(":", 1)[1])
             mode = args.comm_mode or "none"
             env = make_env(config, 1, comm_mode=mode)

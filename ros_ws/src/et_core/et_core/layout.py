@@ -1,6 +1,6 @@
 """Observation and field layout, free of torch: what a robot needs to build ``O_i`` (eq. 4).
 
-The batched simulator (``et_core.envs``), the graph's nodes and the torch-free policy runtime
+The batched simulator (``et_core.tasks``), the graph's nodes and the torch-free policy runtime
 (``et_core.runtime``) all use these, so the layout is written once.
 """
 

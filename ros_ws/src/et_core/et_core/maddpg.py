@@ -135,7 +135,7 @@ class ReplayBuffer:
     """Fixed-size ring buffer of transitions, stored as ``(capacity, ...)`` tensors.
 
     Compact: an observation is a function of the critic's state and the receive mask
-    (:meth:`et_core.envs.base.TaskEnv.observation_from_state`), so the buffer keeps ``state``
+    (:meth:`et_core.tasks.base.TaskEnv.observation_from_state`), so the buffer keeps ``state``
     and the ``(N, N, L)`` bool mask and rebuilds ``obs``/``next_obs`` exactly when sampling:
     ~0.5 kB a pushing transition instead of ~1.4 kB, small enough to checkpoint."""
 

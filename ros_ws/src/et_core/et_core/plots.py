@@ -37,12 +37,12 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
 from et_core.config import TaskConfig, config_from_dict, load_task_config
-from et_core.envs import make_env
-from et_core.envs.base import TaskEnv
-from et_core.envs.pushing import PushingEnv
 from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import METADATA_FILE, PolicyError, load_policy
 from et_core.rollout import Policy, run_episodes
+from et_core.tasks import heuristic_for, make_env
+from et_core.tasks.base import TaskEnv
+from et_core.tasks.pushing.env import PushingEnv
 
 DPI = 120
 MODE_COLORS = {
@@ -274,8 +274,6 @@ def resolve_policy(
     ``task_config`` a directory is run on the config it was trained on."""
     text = str(spec)
     if text.startswith("heuristic:"):
-        from et_core.heuristics import heuristic_for
-
         config = task_config or load_task_config(text.split(":", 1)[1])
         return heuristic_for(make_env(config, 1, "none")), config, "none", "heuristic"
     config = task_config or policy_task_config(spec)

@@ -19,11 +19,11 @@ import torch
 
 from et_core import modes
 from et_core.config import TaskConfig
-from et_core.envs import make_env
-from et_core.envs.base import TaskEnv
 from et_core.layout import PolicyError, agent_decision
 from et_core.networks import Actor, scale_control
 from et_core.runtime import file_sha256, write_runtime_of_actor
+from et_core.tasks import make_env
+from et_core.tasks.base import TaskEnv
 
 POLICY_FORMAT_VERSION = 1
 ACTOR_FILE = "actor.pt"

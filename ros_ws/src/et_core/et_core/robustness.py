@@ -2,8 +2,8 @@
 
     python -m et_core.robustness policies/pushing-event policies/pushing-event-dr --episodes 300
 
-Every case is the paper's pushing task (``configs/pushing.yaml``: robot 1 fails at 5 s) with one
-thing changed, so a policy trained there and one trained with domain randomization
+Every case is the paper's pushing task (``tasks/pushing/pushing.yaml``: robot 1 fails at 5 s)
+with one thing changed, so a policy trained there and one trained with domain randomization
 (``pushing-dr``) are measured on the same episodes (evaluation seeds, never used in training or
 model selection). Prints one table per policy: success with its 95% Wilson interval, mean E
 (eq. 9) and mean C (eq. 10) per case; ``--json`` writes the numbers for the results page.
@@ -18,8 +18,9 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from et_core.config import ConfigError, PushingConfig, load_task_config
+from et_core.config import ConfigError, load_task_config
 from et_core.evaluate import EVAL_SEED_BASE, EvalResult, evaluate
+from et_core.tasks.pushing.config import PushingConfig
 
 BASE_CONFIG = "pushing"
 """Every case departs from the paper's setting."""
@@ -34,7 +35,7 @@ class Case:
     description: str
     """What differs from the paper's setting."""
     overrides: Mapping[str, Any]
-    """Dotted-key overrides of ``configs/pushing.yaml`` (nominal values scaled here)."""
+    """Dotted-key overrides of ``tasks/pushing/pushing.yaml`` (nominal values scaled here)."""
 
 
 def _cases() -> tuple[Case, ...]:

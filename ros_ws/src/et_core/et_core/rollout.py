@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import torch
 
-from et_core.envs.base import TaskEnv
+from et_core.tasks.base import TaskEnv
 
 Policy = Callable[[torch.Tensor, TaskEnv], torch.Tensor]
 """``(obs (B, N, obs_dim), env) -> actions (B, N, A)``."""

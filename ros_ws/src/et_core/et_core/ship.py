@@ -26,10 +26,10 @@ from typing import Any
 import torch
 
 from et_core.config import config_from_dict
-from et_core.envs import make_env
 from et_core.evaluate import EvalResult, evaluate
 from et_core.policy import layout_metadata, load_policy
 from et_core.runtime import export_runtime
+from et_core.tasks import make_env
 
 REGRESSION_EPISODES = 200
 

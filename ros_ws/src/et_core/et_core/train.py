@@ -32,11 +32,11 @@ from tqdm import tqdm
 
 from et_core.cli import add_dataclass_flags, options_from_args
 from et_core.config import COMM_MODES, config_to_dict, load_task_config
-from et_core.envs import make_env
 from et_core.evaluate import TRAIN_SEED_STRIDE, VALIDATION_SEED_BASE, EvalResult, evaluate
 from et_core.maddpg import MADDPG, MADDPGConfig, ReplayBuffer
 from et_core.modes import comm_mode
 from et_core.policy import LoadedPolicy, policy_action_dim, save_policy, to_env_actions
+from et_core.tasks import make_env, task_named
 
 UPDATE_SEED_OFFSET = 1_000_003
 """The update generator's seed is this plus the run seed."""
@@ -102,7 +102,8 @@ class TrainConfig:
     init_from: str = ""
     """A ``checkpoint.pt`` of a run on the same task, any communication mode: this run starts
     from its actors and critics (``MADDPG.warm_start``; a curriculum from full communication
-    to event-triggered requests). Empty: fresh networks."""
+    to event-triggered requests). ``{seed}`` in it is replaced by the run's seed, so a recipe
+    can name its source run ``runs/<name>-s{seed}/checkpoint.pt``. Empty: fresh networks."""
     threads: int = 2
     """torch intra-op threads."""
     compile_env: bool = False
@@ -116,8 +117,6 @@ class TrainConfig:
 def task_defaults(task: str) -> dict[str, Any]:
     """The paper's per-task batch and buffer sizes (Tables I-II) of task ``task`` (a config's
     ``task`` key: every variant of a task shares them), from the task registry."""
-    from et_core.tasks import task_named
-
     return dict(task_named(task).trainer_defaults)
 
 
@@ -569,7 +568,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         defaults_from_dataclass=False,
     )
     parser.add_argument("--no-progress", action="store_true")
-    return parser.parse_args(rest)
+    args = parser.parse_args(rest)
+    # A recipe's warm start names the source run by this run's seed (runs/<name>-s{seed}/).
+    args.init_from = args.init_from.replace("{seed}", str(args.seed))
+    return args
 
 
 def make_trainer(args: argparse.Namespace) -> Trainer:

@@ -16,10 +16,10 @@ from enum import Enum
 from typing import Any
 
 import numpy as np
-from et_core.config import PushingConfig
 from et_core.layout import MASKED_VALUE
 from et_core.mocap import PoseRejected, PoseTrack
-from et_core.observation import SnapshotBuilder, WorldEstimate
+from et_core.tasks.pushing.config import PushingConfig
+from et_core.tasks.pushing.estimate import SnapshotBuilder, WorldEstimate
 
 
 @dataclass

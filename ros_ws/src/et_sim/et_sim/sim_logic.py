@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 import numpy as np
-from et_core.config import PushingConfig
-from et_core.randomization import NO_FAILURE, EpisodeDraw
+from et_core.tasks.pushing.config import PushingConfig
+from et_core.tasks.pushing.randomization import NO_FAILURE, EpisodeDraw
 
 from et_sim.world import PushingWorld
 

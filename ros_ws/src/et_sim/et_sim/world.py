@@ -7,14 +7,15 @@ floor friction is viscous (``-c * omega``) and integrated exactly in the payload
 function, as in the batched simulator (explicit Euler is unstable at c dt / I = 58).
 
 Contacts: ``"spring"`` (default) uses the paper's penalty springs computed by
-:mod:`et_core.physics` and applied as forces, so this world integrates the same model as
-:class:`et_core.envs.pushing.PushingEnv`; ``"rigid"`` uses pymunk's own collision shapes instead.
-Robots track their command with bounded wheel forces exactly as in the batched simulator.
+:mod:`et_core.tasks.pushing.physics` and applied as forces, so this world integrates the same
+model as :class:`et_core.tasks.pushing.env.PushingEnv`; ``"rigid"`` uses pymunk's own collision
+shapes instead. Robots track their command with bounded wheel forces exactly as in the batched
+simulator.
 
 With the config's domain randomization, each episode's robot starts, payload mass and
-friction and drive limits are drawn from its seed by :func:`et_core.randomization.draw_episode`,
-as in the batched simulator. The goal is not: in the graph it is the operator's (the task's, or
-``SetGoal``), as on real robots.
+friction and drive limits are drawn from its seed by
+:func:`et_core.tasks.pushing.randomization.draw_episode`, as in the batched simulator. The goal
+is not: in the graph it is the operator's (the task's, or ``SetGoal``), as on real robots.
 """
 
 from __future__ import annotations
@@ -24,10 +25,11 @@ import math
 import numpy as np
 import pymunk
 import torch
-from et_core.config import PushingConfig
-from et_core.observation import WorldEstimate
-from et_core.physics import circle_circle_forces, circle_square_contact, robot_drive
-from et_core.randomization import EpisodeDraw, draw_episode, episode_generator
+from et_core.seeding import episode_generator
+from et_core.tasks.pushing.config import PushingConfig
+from et_core.tasks.pushing.estimate import WorldEstimate
+from et_core.tasks.pushing.physics import circle_circle_forces, circle_square_contact, robot_drive
+from et_core.tasks.pushing.randomization import EpisodeDraw, draw_episode
 
 CONTACT_MODELS = ("spring", "rigid")
 

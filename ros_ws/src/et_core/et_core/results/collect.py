@@ -12,13 +12,12 @@ from pathlib import Path
 from typing import Any
 
 from et_core.config import TaskConfig, load_task_config
-from et_core.envs import make_env
 from et_core.evaluate import EvalResult, evaluate
-from et_core.heuristics import heuristic_for
 from et_core.layout import low_period_steps, schedule_on
 from et_core.modes import comm_mode
 from et_core.policy import METADATA_FILE, PolicyError, load_policy
 from et_core.results.format import rel
+from et_core.tasks import heuristic_for, make_env
 
 Log = Callable[[str], None]
 """Where progress messages go (stderr in ``main``)."""

@@ -9,12 +9,12 @@ import math
 import torch
 
 from et_core.config import TaskConfig
-from et_core.envs import make_env
 from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.results.collect import Shipped
 from et_core.results.format import table
 from et_core.rollout import run_episodes
+from et_core.tasks import make_env
 
 
 def cost_by_requester(shipped: Shipped, config: TaskConfig, episodes: int = 200) -> list[str]:

@@ -2,8 +2,9 @@
 
 With the config's ``randomization`` section on (issue 9), each episode draws from its seed
 which robot fails and when, the goal, the payload's mass and friction, each robot's drive
-limits and start (:func:`et_core.randomization.draw_episode`), and the agents measure the world
-with noise and latency and lose field answers; all off, it is the paper's setting exactly.
+limits and start (:func:`et_core.tasks.pushing.randomization.draw_episode`), and the agents
+measure the world with noise and latency and lose field answers; all off, it is the paper's
+setting exactly.
 
 Robots are dynamic discs. Each tracks its command ``u = [u_v, u_omega]`` with a bounded wheel
 force: the wheels supply whatever force makes the forward velocity equal ``u_v`` and the lateral
@@ -26,17 +27,14 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
-from et_core.config import PushingConfig
-from et_core.envs.base import TaskEnv, episode_generator
 from et_core.geometry import to_frame
-from et_core.physics import (
-    circle_circle_forces,
-    circle_square_contact,
-    integrate_payload,
-    robot_drive,
-)
-from et_core.pushing_fields import BROADCAST_LABELS, FIELD_LAYOUT, broadcast_of, fields_of
-from et_core.randomization import (
+from et_core.physics import integrate_payload
+from et_core.seeding import episode_generator
+from et_core.tasks.base import TaskEnv
+from et_core.tasks.pushing.config import PushingConfig
+from et_core.tasks.pushing.fields import BROADCAST_LABELS, FIELD_LAYOUT, broadcast_of, fields_of
+from et_core.tasks.pushing.physics import circle_circle_forces, circle_square_contact, robot_drive
+from et_core.tasks.pushing.randomization import (
     EpisodeDraw,
     answer_losses,
     draw_episode,

@@ -13,11 +13,12 @@ import math
 
 import torch
 
-from et_core.config import TransportConfig
-from et_core.envs.base import TaskEnv, episode_generator
 from et_core.geometry import wrap_angle
 from et_core.layout import FieldLayout
 from et_core.physics import integrate_payload
+from et_core.seeding import episode_generator
+from et_core.tasks.base import TaskEnv
+from et_core.tasks.transport.config import TransportConfig
 
 
 def attachment_points(num_agents: int, side_m: float) -> torch.Tensor:

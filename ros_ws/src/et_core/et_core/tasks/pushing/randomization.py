@@ -1,6 +1,6 @@
 """Domain randomization of the pushing task: what one episode's seed draws (numpy only).
 
-The batched simulator (:class:`et_core.envs.pushing.PushingEnv`), the graph's pymunk world and
+The batched simulator (:class:`et_core.tasks.pushing.env.PushingEnv`), the graph's pymunk world and
 the robustness suite all take an episode's hidden parameters from :func:`draw_episode`, so an
 episode is the same whatever the batch, its index in it, or the process that simulates it.
 Each quantity has its own random stream of the episode's generator, so turning one
@@ -14,9 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from et_core.config import PushingConfig
+from et_core.seeding import episode_generator
+from et_core.tasks.pushing.config import PushingConfig
 
-# Streams of ``episode_generator(seed, stream)``: 1 transport's episode, 2 pushing's payload yaw.
+# Pushing's streams of ``episode_generator(seed, stream)``: 2 is the payload yaw (the env's).
 _STREAM_FAILURE = 3
 _STREAM_GOAL = 4
 _STREAM_PHYSICS = 5
@@ -28,11 +29,6 @@ _STREAM_FAILURE_TIME = 10
 
 NO_FAILURE = -1
 """``EpisodeDraw.failed_robot`` of an episode in which no robot fails."""
-
-
-def episode_generator(seed: int, stream: int) -> np.random.Generator:
-    """The random source of one episode: depends only on its seed, never on the batch."""
-    return np.random.default_rng([int(seed), stream])
 
 
 def failure_step_of(time_s: float, control_period_s: float) -> int:
@@ -153,7 +149,6 @@ __all__ = [
     "EpisodeDraw",
     "answer_losses",
     "draw_episode",
-    "episode_generator",
     "failure_step_of",
     "pose_noise",
 ]

@@ -1,7 +1,7 @@
-"""Scripted controllers that show each task is solvable before anything is learned.
+"""Pushing's scripted controller: shows the task is solvable before anything is learned.
 
-They read the simulator's true state (privileged, no communication) and request nothing
-(c = d = -1), so their communication cost is whatever the env's fixed schedule gives.
+It reads the simulator's true state (privileged, no communication) and requests nothing
+(c = d = -1), so its communication cost is whatever the env's fixed schedule gives.
 """
 
 from __future__ import annotations
@@ -10,41 +10,9 @@ import math
 
 import torch
 
-from et_core.envs.base import TaskEnv
-from et_core.envs.pushing import PushingEnv
-from et_core.envs.transport import TransportEnv
 from et_core.geometry import wrap_angle
-
-
-def _with_silent_comm(env: TaskEnv, u: torch.Tensor) -> torch.Tensor:
-    comm = -torch.ones(
-        env.batch_size,
-        env.num_agents,
-        env.num_agents + env.num_fields,
-        device=env.device,
-        dtype=env.dtype,
-    )
-    return torch.cat([u, comm], dim=-1)
-
-
-def transport_heuristic(
-    env: TransportEnv, stiffness: float = 10.0, damping: float = 5.0
-) -> torch.Tensor:
-    """PD force control of the payload shared equally by the agents, plus friction feed-forward.
-
-    Every agent applies the same world force, so the net torque about the centre is zero for
-    evenly spaced attachments. Returns ``(B, N, A)`` actions.
-    """
-    cfg = env.config
-    error = env.goal() - env.payload_position()
-    desired = cfg.payload.mass_kg * (stiffness * error - damping * env.velocity)
-    norm = torch.linalg.vector_norm(desired, dim=-1, keepdim=True)
-    friction = cfg.payload.friction_coefficient * cfg.payload.mass_kg * cfg.gravity_mps2
-    # Feed-forward the Coulomb friction along the desired direction, faded out near the goal.
-    fade = torch.clamp(torch.linalg.vector_norm(error, dim=-1, keepdim=True) / 0.05, max=1.0)
-    total = desired + desired / torch.clamp(norm, min=1e-9) * friction * fade
-    u = (total / env.num_agents).unsqueeze(1).expand(-1, env.num_agents, -1)
-    return _with_silent_comm(env, env.clamp_control(u))
+from et_core.tasks.base import with_silent_comm
+from et_core.tasks.pushing.env import PushingEnv
 
 
 def pushing_heuristic(
@@ -109,13 +77,7 @@ def pushing_heuristic(
     u = torch.stack([speed, omega], dim=-1)
     # Close enough: everybody stops rather than re-staging around a payload at rest.
     u = torch.where(remaining.unsqueeze(-1) < stop_distance_m, torch.zeros_like(u), u)
-    return _with_silent_comm(env, env.clamp_control(u))
+    return with_silent_comm(env, env.clamp_control(u))
 
 
-def heuristic_for(env: TaskEnv):
-    """The scripted controller of an env's task (``et_core.tasks``), as an
-    ``(obs, env) -> actions`` policy."""
-    from et_core.tasks import task_named  # the registry imports this module
-
-    heuristic = task_named(env.config.task).heuristic
-    return lambda obs, e: heuristic(e)
+__all__ = ["pushing_heuristic"]

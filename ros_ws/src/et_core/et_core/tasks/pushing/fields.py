@@ -1,6 +1,7 @@
 """Pushing's observation formulas (broadcast b and the agents' fields), written once for any
 array module: the batched simulator calls them on ``(B, ...)`` torch tensors, the graph's server
-(:class:`et_core.observation.SnapshotBuilder`) on one world estimate in numpy, without torch.
+(:class:`et_core.tasks.pushing.estimate.SnapshotBuilder`) on one world estimate in numpy,
+without torch.
 
 Fields (L = 6, D = 8), payload frame: position (2) relative to the payload centre, velocity (2,
 the robot's world velocity rotated into the payload frame), yaw relative to the payload,

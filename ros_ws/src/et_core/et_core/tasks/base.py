@@ -1,5 +1,6 @@
 """Batched multi-agent environment with event-triggered communication.
 
+Every task's env (``et_core/tasks/<task>/env.py``) derives from :class:`TaskEnv`.
 Scenario contract (after VMAS): a task implements ``_reset_physics(seeds)``, ``_advance(u)`` (one
 control period of dynamics), ``broadcast()``, ``agent_fields()`` and ``payload_position()``; this
 base class builds observations, applies eqs. (2)-(4), computes the reward (5), E (9) and C (10).
@@ -28,9 +29,8 @@ from et_core.comm import (
 )
 from et_core.config import TaskConfig
 from et_core.layout import low_period_steps
-from et_core.randomization import episode_generator
 
-__all__ = ["StepResult", "TaskEnv", "episode_generator"]
+__all__ = ["StepResult", "TaskEnv", "with_silent_comm"]
 
 
 @dataclass
@@ -252,3 +252,16 @@ class TaskEnv:
     def success(self) -> torch.Tensor:
         """``(B,)`` bool: payload within the success radius of the goal now."""
         return self.final_distance() <= self.config.success_radius_m
+
+
+def with_silent_comm(env: TaskEnv, u: torch.Tensor) -> torch.Tensor:
+    """``(B, N, A)`` actions of the control inputs ``u (B, N, 2)`` that request nothing
+    (c = d = -1): what the scripted heuristics send."""
+    comm = -torch.ones(
+        env.batch_size,
+        env.num_agents,
+        env.num_agents + env.num_fields,
+        device=env.device,
+        dtype=env.dtype,
+    )
+    return torch.cat([u, comm], dim=-1)

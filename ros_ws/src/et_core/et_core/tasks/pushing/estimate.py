@@ -1,10 +1,11 @@
-"""One agent's observation outside the batched simulator (the ROS graph, a real robot).
+"""Pushing's observation outside the batched simulator (the ROS graph, a real robot).
 
-The graph's server and agents must build exactly what :class:`et_core.envs.base.TaskEnv` builds.
-They do so through this module: :class:`SnapshotBuilder` turns one estimated world state into
-the broadcast b and every agent's fields with the batched env's own formulas
-(:mod:`et_core.pushing_fields`, in numpy: no torch import, so the robot profile's server runs
-without torch), and :func:`assemble_observation` lays out ``O_i`` as ``TaskEnv.observe`` does.
+The graph's server must build exactly what :class:`et_core.tasks.pushing.env.PushingEnv`
+builds. It does so through this module: :class:`SnapshotBuilder` turns one estimated world
+state (:class:`WorldEstimate`) into the broadcast b and every agent's fields with the batched
+env's own formulas (:mod:`et_core.tasks.pushing.fields`, in numpy: no torch import, so the robot
+profile's server runs without torch); the agents lay out ``O_i`` with
+:func:`et_core.layout.assemble_observation`, as ``TaskEnv.observe`` does.
 """
 
 from __future__ import annotations
@@ -13,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from et_core.config import PushingConfig
-from et_core.layout import FieldLayout, assemble_observation  # noqa: F401 - re-exported
-from et_core.pushing_fields import BROADCAST_LABELS, FIELD_LAYOUT, broadcast_of, fields_of
+from et_core.layout import FieldLayout
+from et_core.tasks.pushing.config import PushingConfig
+from et_core.tasks.pushing.fields import BROADCAST_LABELS, FIELD_LAYOUT, broadcast_of, fields_of
 
 
 @dataclass
@@ -85,3 +86,6 @@ class SnapshotBuilder:
             np,
         )
         return np.asarray(broadcast), np.asarray(fields)
+
+
+__all__ = ["SnapshotBuilder", "WorldEstimate"]
