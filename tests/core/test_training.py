@@ -819,3 +819,27 @@ def test_a_recipe_names_its_warm_start_by_the_runs_seed():
     args = parse_args(["--out", "o", "--seed", "2", "--init-from", "runs/a-s{seed}/checkpoint.pt"])
     assert args.init_from == "runs/a-s2/checkpoint.pt"
     assert parse_args(["--out", "o"]).init_from == ""
+
+
+def test_the_event_dr_recipe_starts_from_the_high_dr_run_of_its_seed(tmp_path):
+    """pushing-event-dr is warm-started from runs/pushing-high-dr-s<seed>/ (the recipe names
+    its source); reproduce trains sources first and says so when one is missing."""
+    from et_core.recipes import warm_start_source
+    from et_core.reproduce import warm_start_args
+    from et_core.train import build_config, parse_args
+
+    assert warm_start_source("pushing-event-dr") == "pushing-high-dr"
+    assert warm_start_source("pushing-high-dr") is None
+    config = build_config(parse_args(["--recipe", "pushing-event-dr", "--seed", "1", "--out", "x"]))
+    assert config.init_from == "runs/pushing-high-dr-s1/checkpoint.pt"
+    assert config.maddpg.never_request_self and config.maddpg.request_logit_init == 3.0
+    args = warm_start_args(tmp_path, "pushing-event-dr", 2, {})
+    assert args == ["--init-from", str(tmp_path / "pushing-high-dr-s2" / "checkpoint.pt")]
+    assert warm_start_args(tmp_path, "pushing-high-dr", 2, {}) == []
+    result = subprocess.run(
+        [sys.executable, "-m", "et_core.reproduce", "--policies", "pushing-event-dr",
+         "--seeds", "0", "--runs", str(tmp_path), "--address", "unused", "--no-results"],
+        capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    assert result.returncode == 2, result.stderr
+    assert "add pushing-high-dr to --policies" in result.stderr

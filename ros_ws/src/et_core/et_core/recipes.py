@@ -11,6 +11,8 @@ task's (``train.task_defaults``).
 
 from __future__ import annotations
 
+import re
+
 # Pushing (Table II): 256 parallel episodes, four updates of 256 samples per parallel step
 # (replay ratio 4: each stored transition is sampled 4 times on average; minibatch 256 runs
 # 3x the updates per second of 1024), 3-step returns, clipped double Q with delayed actors,
@@ -61,9 +63,20 @@ _TRANSPORT = [
 ]  # fmt: skip
 
 # Pushing with domain randomization (issue 9, config pushing-dr): the fixed-schedule recipe
-# (64 parallel episodes, replay ratio 16, at most 30 minutes of one core); the event policy also
-# learns its request cost exactly (``--exact-request-cost``, docs/experiments.md).
+# (64 parallel episodes, replay ratio 16, at most 30 minutes of one core). The event policy
+# learns its request cost exactly (``--exact-request-cost``), never asks for its own fields, and
+# starts from the high-rate run of its seed (``--init-from``: its actors' control and critics,
+# every request on at first, ``--request-logit-init 3``): trained from scratch it settled for
+# two robots pushing and one idle (success 0.65 on pushing-dr), warm-started it learns to
+# find out who failed (docs/experiments.md, session 7). So pushing-event-dr needs
+# runs/pushing-high-dr-s<seed>/ first: 30 + 30 minutes of one core.
 _PUSHING_DR = [*_PUSHING_FIXED, "--max-wall-s", "1800"]
+_EVENT_DR_WARM_START = [
+    "--exact-request-cost",
+    "--never-request-self",
+    "--request-logit-init", "3",
+    "--init-from", "runs/pushing-high-dr-s{seed}/checkpoint.pt",
+]  # fmt: skip
 
 RECIPES: dict[str, list[str]] = {
     f"{task}-{mode}": ["--task", task, "--comm-mode", mode, *flags]
@@ -75,7 +88,7 @@ RECIPES: dict[str, list[str]] = {
     for mode in modes
 } | {
     "pushing-event-dr": ["--task", "pushing-dr", "--comm-mode", "event", *_PUSHING_DR,
-                         "--exact-request-cost"],
+                         *_EVENT_DR_WARM_START],
     "pushing-high-dr": ["--task", "pushing-dr", "--comm-mode", "high", *_PUSHING_DR],
 }  # fmt: skip
 """Policy name -> ``et_core.train`` flags (the shipped policies' names)."""
@@ -86,3 +99,19 @@ def recipe_args(name: str) -> list[str]:
     if name not in RECIPES:
         raise ValueError(f"unknown recipe {name!r}; known: {', '.join(RECIPES)}")
     return list(RECIPES[name])
+
+
+_WARM_START = re.compile(r"runs/(?P<source>[\w.-]+)-s\{seed\}/checkpoint\.pt")
+
+
+def warm_start_source(name: str) -> str | None:
+    """The recipe whose run of the same seed recipe ``name`` starts from (its ``--init-from
+    runs/<source>-s{seed}/checkpoint.pt``), or None: that run must be trained first."""
+    args = recipe_args(name)
+    if "--init-from" not in args:
+        return None
+    path = args[args.index("--init-from") + 1]
+    match = _WARM_START.fullmatch(path)
+    if match is None:
+        raise ValueError(f"recipe {name}: --init-from {path} is not runs/<recipe>-s{{seed}}/...")
+    return match["source"]

@@ -34,6 +34,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from et_core.recipes import RECIPES, warm_start_source
+
 NETNS_ENV = "ET_REPRODUCE_NETNS"
 """Set (to 1) in the re-executed process that runs inside the loopback-only namespace."""
 
@@ -70,6 +72,15 @@ def trial_dir(runs: Path, name: str, seed: int, point: dict[str, Any]) -> Path:
     """``runs/<name>-s<seed>`` (plus ``-<key>=<value>`` per search key)."""
     tag = "".join(f"-{key}={value}" for key, value in sorted(point.items()))
     return runs / f"{name}-s{seed}{tag}"
+
+
+def warm_start_args(runs: Path, name: str, seed: int, point: dict[str, Any]) -> list[str]:
+    """``--init-from`` the source run's trial directory when recipe ``name`` is warm-started
+    (its recipe names ``runs/<source>-s{seed}``; here the runs live under ``runs``)."""
+    source = warm_start_source(name)
+    if source is None:
+        return []
+    return ["--init-from", str(trial_dir(runs, source, seed, point) / "checkpoint.pt")]
 
 
 def train_trial(param: dict[str, Any]) -> None:
@@ -160,7 +171,6 @@ def main(
     policies and write the results page. ``command`` starts this command line again (inside the
     loopback-only namespace; default ``python -m et_core.reproduce``). 0: done; 1: a trial
     failed; 2: a bad ``--search`` or no ``unshare``."""
-    from et_core.recipes import RECIPES
 
     root = Path.cwd() if root is None else root
     command = [sys.executable, "-m", "et_core.reproduce"] if command is None else command
@@ -212,12 +222,23 @@ def main(
             "seed": seed,
             "point": point,
             "out": str(trial_dir(runs, name, seed, point)),
-            "extra": shlex.split(args.train_args),
+            "extra": shlex.split(args.train_args) + warm_start_args(runs, name, seed, point),
+            "after": warm_start_source(name),
         }
         for name in args.policies
         for seed in args.seeds
         for point in points
     ]
+    for trial in trials:
+        source = trial["after"]
+        checkpoint = trial["extra"][-1] if source else ""
+        if source and source not in args.policies and not Path(checkpoint).exists():
+            print(
+                f"reproduce: {trial['name']} starts from {source}'s run of seed "
+                f"{trial['seed']} ({checkpoint}): add {source} to --policies",
+                file=sys.stderr,
+            )
+            return 2
     if args.ship_only:
         done = [t for t in trials if (Path(t["out"]) / "policy-best" / "policy.json").exists()]
         record = {"train_wall_s": None, "trials": len(done), "ship_only": True}
@@ -240,16 +261,24 @@ def main(
             log_to_driver=False,
         )
     start = time.perf_counter()
-    tuner = tune.Tuner(
-        tune.with_resources(train_trial, {"cpu": 1}),
-        param_space={"trial": tune.grid_search(trials)},
-        tune_config=tune.TuneConfig(max_concurrent_trials=args.max_concurrent),
-        run_config=tune.RunConfig(name="reproduce", storage_path=str(runs / "ray"), verbose=1),
-    )
-    results = tuner.fit()
+    # Two waves: a warm-started recipe (pushing-event-dr) starts from its source run's final
+    # checkpoint, so every source run ends before any warm start begins.
+    waves = [[t for t in trials if t["after"] is None], [t for t in trials if t["after"]]]
+    failed = []
+    for index, wave in enumerate(w for w in waves if w):
+        tuner = tune.Tuner(
+            tune.with_resources(train_trial, {"cpu": 1}),
+            param_space={"trial": tune.grid_search(wave)},
+            tune_config=tune.TuneConfig(max_concurrent_trials=args.max_concurrent),
+            run_config=tune.RunConfig(
+                name=f"reproduce-{index}", storage_path=str(runs / "ray"), verbose=1
+            ),
+        )
+        failed += [r for r in tuner.fit() if r.error is not None]
+        if failed:
+            break
     train_wall_s = time.perf_counter() - start
     ray.shutdown()
-    failed = [r for r in results if r.error is not None]
     for result in failed:
         print(f"reproduce: trial failed: {result.error}", file=sys.stderr)
     record: dict[str, Any] = {"train_wall_s": round(train_wall_s, 1), "trials": len(trials)}

@@ -63,6 +63,12 @@ def train_command(shipped: Shipped) -> tuple[str, list[str]]:
         args += ["--select-by", str(train["select_by"])]
     if train.get("task_overrides"):
         args += ["--task-overrides", json.dumps(train["task_overrides"])]
+    if train.get("init_from"):
+        args += ["--init-from", str(train["init_from"])]
+        notes.append(
+            f"it starts from `{train['init_from']}`, the final checkpoint of another run "
+            "(`--init-from`, a warm start): train that run first"
+        )
     args += maddpg_cli_args(maddpg)
     args.append("--no-progress")
     stopped_by_clock = meta.get("episodes") != train.get("total_episodes")
