@@ -68,3 +68,21 @@ def test_bad_input_is_one_clear_line(capsys):
         == 2
     )
     assert "transport-event" in capsys.readouterr().err
+
+
+def test_comm_timeline_counts_the_fields_received_per_window():
+    """The windows add up to the episode's C (eq. 10): high receives all N * N * L = 54
+    fields every step, so each 2.5 s window (10 steps) holds 540 and the episode 8100."""
+    case = next(c for c in robustness.CASES if c.name == "paper")
+    windows = robustness.comm_timeline(HIGH, case, episodes=4)
+    config = robustness.case_config(case)
+    assert len(windows) == config.timing.episode_steps // 10
+    assert windows == [pytest.approx(10 * 54.0)] * len(windows)
+    assert sum(windows) == pytest.approx(8100.0)
+
+
+def test_timeline_flag_prints_one_row_per_case(capsys):
+    rc = robustness.main([HIGH, "--timeline", "--episodes", "2", "--cases", "paper,no failure"])
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert rc == 0 and len(lines) == 3
+    assert lines[1].startswith("paper") and lines[2].startswith("no failure")

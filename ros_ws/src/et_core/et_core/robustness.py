@@ -125,6 +125,30 @@ def run_suite(
     return results
 
 
+def comm_timeline(
+    policy_dir: str,
+    case: Case,
+    episodes: int = 200,
+    window_s: float = 2.5,
+    seed_base: int = EVAL_SEED_BASE,
+) -> list[float]:
+    """Fields received per ``window_s`` of the episode, mean over ``episodes`` seeded episodes
+    of ``case`` (does the communication rise after a failure? Fig. 8)."""
+    import torch
+
+    from et_core.policy import load_policy
+    from et_core.rollout import run_episodes
+    from et_core.tasks import make_env
+
+    config = case_config(case)
+    policy = load_policy(policy_dir, config)
+    env = make_env(config, episodes, comm_mode=policy.comm_mode, dtype=torch.float64)
+    batch = run_episodes(env, policy, [seed_base + k for k in range(episodes)], record=True)
+    per_step = [float(mask.flatten(1).sum(1).double().mean()) for mask in batch.masks]
+    steps = max(1, round(window_s / config.timing.control_period_s))
+    return [sum(per_step[i : i + steps]) for i in range(0, len(per_step), steps)]
+
+
 def format_table(policy_dir: str, results: Mapping[str, EvalResult]) -> str:
     """A Markdown table of one policy's suite results."""
     lines = [
@@ -151,6 +175,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--list", action="store_true", help="print the cases and exit")
     parser.add_argument("--json", default=None, help="also write the results to this JSON file")
+    parser.add_argument(
+        "--timeline",
+        action="store_true",
+        help="instead: fields received per 2.5 s of the episode, per case (Fig. 8's question)",
+    )
     args = parser.parse_args(argv)
     if args.list:
         for case in CASES:
@@ -171,6 +200,17 @@ def main(argv: list[str] | None = None) -> int:
     if args.episodes < 1:
         print("et_core.robustness: --episodes must be >= 1", file=sys.stderr)
         return 2
+    if args.timeline:
+        for policy_dir in args.policies:
+            print(f"### {policy_dir}: fields received per 2.5 s ({args.episodes} episodes)")
+            for case in cases:
+                try:
+                    windows = comm_timeline(policy_dir, case, args.episodes)
+                except (ConfigError, FileNotFoundError, ValueError) as error:
+                    print(f"et_core.robustness: {policy_dir}: {error}", file=sys.stderr)
+                    return 2
+                print(f"{case.name:16s} " + " ".join(f"{w:5.0f}" for w in windows))
+        return 0
     everything = {}
     for policy_dir in args.policies:
         try:
