@@ -410,45 +410,38 @@ class MADDPG:
         source_action_dim = source["actor"][f"body.biases.{self.config.layers}"].shape[-1]
         if source_action_dim < k:
             raise ValueError(f"the source actors output {source_action_dim} < {k} values")
-        last = f"body.{{}}.{self.config.layers}"
-        for name in ("actor", "target_actor"):
-            net = getattr(self, name)
-            merged = net.state_dict()
-            for key, value in source[name].items():
-                if key not in merged:
-                    continue
-                target = merged[key]
-                if key in (last.format("weights"), last.format("biases")):
-                    fill = self.config.request_logit_init if "biases" in key else 0.0
-                    target[..., k:] = fill
-                    target[..., :k] = value[..., :k]
-                elif target.shape == value.shape:
-                    target.copy_(value)
-                else:
-                    raise ValueError(
-                        f"{name}.{key}: shape {tuple(value.shape)}, expected {tuple(target.shape)}"
-                    )
-            net.load_state_dict(merged)
+        last = {f"body.weights.{self.config.layers}", f"body.biases.{self.config.layers}"}
         state_dim = self.critic.body.weights[0].shape[1] - n * self.action_dim
-        for name in ("critic", "target_critic"):
+
+        def adapt(name: str, key: str, target: torch.Tensor, value: torch.Tensor) -> bool:
+            """Fill ``target`` from ``value`` where the shapes differ by design; False: copy."""
+            if "actor" in name and key in last:  # the output layer: control kept, requests new
+                target[..., k:] = self.config.request_logit_init if "biases" in key else 0.0
+                target[..., :k] = value[..., :k]
+                return True
+            if "critic" in name and key == "body.weights.0":  # state and control inputs kept
+                if value.shape[1] != state_dim + n * source_action_dim:
+                    raise ValueError(f"{name}: the source critics see another state")
+                target.zero_()
+                target[:, :state_dim] = value[:, :state_dim]
+                for j in range(n):
+                    to, frm = state_dim + j * self.action_dim, state_dim + j * source_action_dim
+                    target[:, to : to + k] = value[:, frm : frm + k]
+                return True
+            return False
+
+        for name in ("actor", "target_actor", "critic", "target_critic"):
             net = getattr(self, name)
             merged = net.state_dict()
             for key, value in source[name].items():
-                target = merged[key]
-                if key == "body.weights.0":
-                    if value.shape[1] != state_dim + n * source_action_dim:
-                        raise ValueError(f"{name}: the source critics see another state")
-                    target.zero_()
-                    target[:, :state_dim] = value[:, :state_dim]
-                    for j in range(n):
-                        to, frm = state_dim + j * self.action_dim, state_dim + j * source_action_dim
-                        target[:, to : to + k] = value[:, frm : frm + k]
-                elif target.shape == value.shape:
-                    target.copy_(value)
-                else:
+                if key not in merged or adapt(name, key, merged[key], value):
+                    continue
+                if merged[key].shape != value.shape:
                     raise ValueError(
-                        f"{name}.{key}: shape {tuple(value.shape)}, expected {tuple(target.shape)}"
+                        f"{name}.{key}: shape {tuple(value.shape)}, "
+                        f"expected {tuple(merged[key].shape)}"
                     )
+                merged[key].copy_(value)
             net.load_state_dict(merged)
 
     def state_dict(self) -> dict:
