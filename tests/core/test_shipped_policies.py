@@ -56,15 +56,9 @@ def test_shipped_policy_reproduces_its_recorded_results(directory):
 
 
 def test_the_main_policies_are_shipped():
-    names = {p.name for p in SHIPPED}
-    assert {
-        "transport-event",
-        "transport-high",
-        "pushing-event",
-        "pushing-high",
-        "pushing-low",
-        "pushing-none",
-    } <= names
+    from et_core.results.collect import DR_NAMES, NAMES
+
+    assert {*NAMES, *DR_NAMES} <= {p.name for p in SHIPPED}
 
 
 def test_the_agent_nodes_decision_equals_the_batched_evaluations():

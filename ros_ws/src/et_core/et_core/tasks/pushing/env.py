@@ -214,29 +214,12 @@ class PushingEnv(TaskEnv):
         return self._failed_robot
 
     def physics_state(self) -> PushingState:
-        """The integrated state, as one tuple of tensors."""
-        return PushingState(
-            self.position,
-            self.velocity,
-            self.yaw,
-            self.yaw_rate,
-            self.robot_position,
-            self.robot_velocity,
-            self.robot_yaw,
-            self.robot_yaw_rate,
-        )
+        """The integrated state, as one tuple of tensors (the attributes of the same names)."""
+        return PushingState(*(getattr(self, name) for name in PushingState._fields))
 
     def set_physics_state(self, state: PushingState) -> None:
-        (
-            self.position,
-            self.velocity,
-            self.yaw,
-            self.yaw_rate,
-            self.robot_position,
-            self.robot_velocity,
-            self.robot_yaw,
-            self.robot_yaw_rate,
-        ) = state
+        for name, value in zip(PushingState._fields, state, strict=True):
+            setattr(self, name, value)
 
     def _advance_pure(self, state: PushingState, u: torch.Tensor) -> PushingState:
         """One control period (``substeps`` integration steps) as a pure function of tensors,
