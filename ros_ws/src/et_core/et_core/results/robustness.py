@@ -74,7 +74,7 @@ def robustness_section(
                     f"{fmt_rate(own)}",
                     f"{own.mean_performance:.1f}",
                     fmt_cost(own.mean_comm_cost),
-                    f"{wall / 60:.1f} min" if isinstance(wall, (int, float)) else "",
+                    training_time(wall, meta),
                     seed_text,
                 ]
             )
@@ -104,3 +104,13 @@ def robustness_section(
                 "",
             ]
     return lines
+
+
+def training_time(wall_s: object, meta: dict) -> str:
+    """The trainer's wall time, and what a warm start cost before it (``--init-from``: the
+    source run's own time is not in this run's clock)."""
+    if not isinstance(wall_s, (int, float)):
+        return ""
+    text = f"{wall_s / 60:.1f} min"
+    source = (meta.get("train_config") or {}).get("init_from")
+    return f"{text} + the run it starts from (`{source}`)" if source else text
