@@ -534,35 +534,57 @@ def test_a_request_flood_on_one_service_spares_the_other_agents(graph, tiny_push
 
 def test_a_crashed_server_is_restarted_and_resumes_with_its_ledger(graph):
     """SIGKILL of the server mid-episode (a crash, not a deliberate stop): the orchestrator
-    restarts it, it resumes the running episode from the simulator's tick with its cost ledger
-    from the state file, no robot is declared lost, and the report names the restart."""
+    restarts it, it resumes the running episode from the simulator's tick with the cost ledger
+    it had when it died, no robot is declared lost, and the report names the restart."""
+    from pathlib import Path
+
+    from et_server.server_logic import ServerState
+
     graph.wait_ready()
-    killed = []
+    state_file = Path(graph.options.log_dir).resolve() / "server.state.json"
+    killed, at_death = [], []
 
     def crash(step: int) -> None:
         if step >= 60 and not killed:
             killed.append(time.time())  # wall clock, as the node logs stamp their lines
             graph.kill("server", expected=False)
+            graph.processes["server"].wait(timeout=10)
+            at_death.append(ServerState.load(str(state_file)).ledger)
 
     report = graph.run_episode(0, SEED, on_step=crash)
     assert len(report.restarts) == 1 and report.restarts[0].startswith("server died"), report
     assert report.lost_agents == []
-    # The ledger survived: C counts every field returned, before and after the crash, plus at
-    # most the one request charged in the instant of the SIGKILL, whose event (or answer) died
-    # with the process (seen once on a loaded machine: 6 fields).
-    assert report.fields_returned > 0
-    assert 0 <= report.comm_cost - report.fields_returned <= 3 * 6, report
     log = graph.logs["server"].read_text()
-    assert "resumed episode 0 at step" in log
-    resumed_at = next(
-        float(line.split("[")[2].split("]")[0]) for line in log.splitlines() if "resumed" in line
-    )
+    resumed = next(line for line in log.splitlines() if "resumed episode 0 at step" in line)
+    resumed_at = float(resumed.split("[")[2].split("]")[0])
+    resumed_step = int(resumed.split("at step ")[1].split()[0])
     print(f"server killed -> episode resumed in {resumed_at - killed[0]:.2f} s")
     assert resumed_at - killed[0] <= 10.0  # target 5 s; loaded CI machines are slower
     codes = graph.stop()
     assert all(code == 0 for code in codes.values()), codes
     recording = read_recording(graph.options.record)
     assert recording["tick_steps"][-1] == (0, 150)
+
+    # The ledger survived exactly: the restarted server starts from what the killed one had
+    # charged (its state file at the moment of death), not from zero.
+    before = at_death[0]
+    assert before.episode_cost > 0
+    assert f"(C = {before.episode_cost} so far)" in resumed
+    # Every answer event is backed by a charge. The killed server's last events may die with
+    # it before DDS delivers them (seen on a loaded machine: 68 fields), never the other way.
+    received: dict[int, int] = {}
+    for m in read_ros2_messages(graph.options.record, topics=["/et/comm_events"]):
+        if m.ros_msg.accepted and m.ros_msg.episode == 0:
+            received[m.ros_msg.step] = received.get(m.ros_msg.step, 0) + m.ros_msg.fields_returned
+    for step in range(resumed_step):
+        assert received.get(step, 0) <= before.step_costs.get(step, 0), step
+    # What the restarted server charged is what it answered (its events are delivered), up to
+    # the killed server's own answers of the resumed step and one request retried across it.
+    charged_after = report.comm_cost - before.episode_cost
+    answered_after = sum(n for step, n in received.items() if step >= resumed_step)
+    assert charged_after > 0
+    assert answered_after - before.step_costs.get(resumed_step, 0) <= charged_after
+    assert charged_after <= answered_after + 3 * 6, (charged_after, answered_after)
 
 
 def test_a_crashed_recorder_is_not_restarted_over_its_file(graph):
