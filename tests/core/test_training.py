@@ -219,6 +219,26 @@ def test_checkpoint_from_before_a_new_learning_option_resumes(tmp_path):
         changed.load_checkpoint(path)
 
 
+def test_a_warm_start_applies_to_a_fresh_run_only(tmp_path):
+    """A fresh run starts from ``init_from`` (the source's weights); a resumed run is its own
+    checkpoint, so it resumes even when the source run is gone; a missing source is named."""
+    source_dir, run_dir = tmp_path / "source", tmp_path / "run"
+    Trainer(tiny_config(total_episodes=4), source_dir).train(progress=False)
+    source = torch.load(source_dir / "checkpoint.pt", weights_only=False)["learner"]
+    config = tiny_config(total_episodes=4, seed=1, init_from=str(source_dir / "checkpoint.pt"))
+    fresh = Trainer(config, run_dir)
+    fresh.warm_start()
+    actor = fresh.learner.state_dict()["actor"]
+    assert torch.equal(actor["body.weights.0"], source["actor"]["body.weights.0"])
+    fresh.train(progress=False)
+    (source_dir / "checkpoint.pt").unlink()
+    resumed = Trainer(dataclasses.replace(config, total_episodes=8), run_dir)
+    resumed.load_checkpoint(run_dir / "checkpoint.pt")
+    assert resumed.episodes == 4
+    with pytest.raises(FileNotFoundError, match="init-from .*source"):
+        Trainer(config, tmp_path / "again").warm_start()
+
+
 def test_checkpoint_of_another_run_is_refused(tmp_path):
     Trainer(tiny_config(total_episodes=4), tmp_path).train(progress=False)
     other = Trainer(tiny_config(seed=1), tmp_path / "other")

@@ -103,3 +103,31 @@ def _corrupt_policy(tmp: Path) -> Path:
     shutil.copy2(POLICIES / "pushing-event" / "policy.json", target / "policy.json")
     (target / "actor.pt").write_bytes(b"garbage")
     return target
+
+
+def test_run_graph_flags_are_the_graph_options_with_their_defaults(tmp_path):
+    """run_graph.py's options come from GraphOptions (one default each, its docstring as
+    help), so a flag and the library cannot disagree."""
+    import dataclasses
+
+    from et_core.cli import field_docs, options_from_args
+    from et_graph.run import make_parser
+
+    parser = make_parser(tmp_path)
+    actions = {a.dest: a for a in parser._actions if a.option_strings}
+    docs = field_docs(GraphOptions)
+    own = ("policy", "record", "log_dir", "extra_sim_params")
+    for f in dataclasses.fields(GraphOptions):
+        if f.name in own:
+            continue
+        assert actions[f.name].default == f.default, f.name
+        assert docs[f.name] and docs[f.name] in actions[f.name].help, f.name
+    args = parser.parse_args(["--mode", "realtime", "--mocap-rate", "60", "--teams", "2"])
+    options = options_from_args(
+        GraphOptions, args, policy="p", record=None, log_dir="l", extra_sim_params=[]
+    )
+    assert options == GraphOptions(
+        policy="p", mode="realtime", mocap_rate_hz=60.0, teams=2, log_dir="l"
+    )
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--mode", "fast"])

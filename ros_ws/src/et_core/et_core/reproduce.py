@@ -74,13 +74,17 @@ def trial_dir(runs: Path, name: str, seed: int, point: dict[str, Any]) -> Path:
     return runs / f"{name}-s{seed}{tag}"
 
 
-def warm_start_args(runs: Path, name: str, seed: int, point: dict[str, Any]) -> list[str]:
-    """``--init-from`` the source run's trial directory when recipe ``name`` is warm-started
-    (its recipe names ``runs/<source>-s{seed}``; here the runs live under ``runs``)."""
+def source_checkpoint(runs: Path, name: str, seed: int, point: dict[str, Any]) -> Path | None:
+    """The checkpoint recipe ``name`` starts from when it is warm-started (its recipe names
+    ``runs/<source>-s{seed}``; here the source run is its trial directory under ``runs``)."""
     source = warm_start_source(name)
-    if source is None:
-        return []
-    return ["--init-from", str(trial_dir(runs, source, seed, point) / "checkpoint.pt")]
+    return None if source is None else trial_dir(runs, source, seed, point) / "checkpoint.pt"
+
+
+def warm_start_args(runs: Path, name: str, seed: int, point: dict[str, Any]) -> list[str]:
+    """``--init-from`` the source run's checkpoint when recipe ``name`` is warm-started."""
+    checkpoint = source_checkpoint(runs, name, seed, point)
+    return [] if checkpoint is None else ["--init-from", str(checkpoint)]
 
 
 def train_trial(param: dict[str, Any]) -> None:
@@ -224,14 +228,14 @@ def main(
             "out": str(trial_dir(runs, name, seed, point)),
             "extra": shlex.split(args.train_args) + warm_start_args(runs, name, seed, point),
             "after": warm_start_source(name),
+            "source_checkpoint": str(source_checkpoint(runs, name, seed, point) or ""),
         }
         for name in args.policies
         for seed in args.seeds
         for point in points
     ]
     for trial in trials:
-        source = trial["after"]
-        checkpoint = trial["extra"][-1] if source else ""
+        source, checkpoint = trial["after"], trial["source_checkpoint"]
         if source and source not in args.policies and not Path(checkpoint).exists():
             print(
                 f"reproduce: {trial['name']} starts from {source}'s run of seed "

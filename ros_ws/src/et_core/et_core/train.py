@@ -19,7 +19,6 @@ import argparse
 import csv
 import dataclasses
 import json
-import subprocess
 import time
 from collections import deque
 from collections.abc import Callable
@@ -36,6 +35,7 @@ from et_core.evaluate import TRAIN_SEED_STRIDE, VALIDATION_SEED_BASE, EvalResult
 from et_core.maddpg import MADDPG, MADDPGConfig, ReplayBuffer
 from et_core.modes import comm_mode
 from et_core.policy import LoadedPolicy, policy_action_dim, save_policy, to_env_actions
+from et_core.provenance import git_commit
 from et_core.tasks import make_env, task_named
 
 UPDATE_SEED_OFFSET = 1_000_003
@@ -120,29 +120,6 @@ def task_defaults(task: str) -> dict[str, Any]:
     return dict(task_named(task).trainer_defaults)
 
 
-def _git_commit() -> str:
-    """Short commit of the code this process runs, ``-dirty`` if tracked files differ."""
-
-    def git(*args: str) -> str:
-        out = subprocess.run(
-            ["git", *args],
-            capture_output=True,
-            text=True,
-            timeout=5,
-            check=False,
-            cwd=Path(__file__).resolve().parent,
-        )
-        return out.stdout.strip()
-
-    try:
-        commit = git("rev-parse", "--short", "HEAD")
-        if not commit:
-            return "unknown"
-        return commit + ("-dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
-    except OSError:
-        return "unknown"
-
-
 class Trainer:
     """Owns the env, the learner, the replay buffer and the bookkeeping of one run."""
 
@@ -154,7 +131,7 @@ class Trainer:
         self.config = config
         # The code is imported now: its commit is this run's provenance, whatever HEAD is when a
         # policy is exported later (a run may outlive several commits).
-        self.commit = _git_commit()
+        self.commit = git_commit()
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         torch.set_num_threads(config.threads)
@@ -179,11 +156,6 @@ class Trainer:
             if comm_mode(config.comm_mode).learned
             else 0.0,
         )
-        if config.init_from:
-            source = torch.load(config.init_from, map_location="cpu", weights_only=False)
-            if not isinstance(source, dict) or "learner" not in source:
-                raise ValueError(f"--init-from {config.init_from}: not a training checkpoint")
-            self.learner.warm_start(source["learner"])
         self.buffer = ReplayBuffer(
             config.maddpg.buffer_size,
             env.num_agents,
@@ -335,6 +307,19 @@ class Trainer:
         )
         path.with_suffix(".tmp").replace(path)  # never leave a half-written checkpoint
         return path
+
+    def warm_start(self) -> None:
+        """Start a fresh run from ``config.init_from`` (a curriculum step). Not for a resumed
+        run: its checkpoint already holds the warm-started and trained weights."""
+        path = self.config.init_from
+        if not path:
+            return
+        if not Path(path).is_file():
+            raise FileNotFoundError(f"--init-from {path}: no such checkpoint")
+        source = torch.load(path, map_location="cpu", weights_only=False)
+        if not isinstance(source, dict) or "learner" not in source:
+            raise ValueError(f"--init-from {path}: not a training checkpoint")
+        self.learner.warm_start(source["learner"])
 
     def load_checkpoint(self, path: str | Path) -> None:
         """Restore parameters, optimisers, counters, generators and the replay buffer: the
@@ -580,6 +565,8 @@ def make_trainer(args: argparse.Namespace) -> Trainer:
     trainer = Trainer(build_config(args), args.out)
     if args.resume:
         trainer.load_checkpoint(Path(args.out) / "checkpoint.pt")
+    else:
+        trainer.warm_start()
     return trainer
 
 

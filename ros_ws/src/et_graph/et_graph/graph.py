@@ -21,6 +21,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from et_core.mocap import POSE_RELIABILITY_CHOICES
+
 from et_graph.bringup import (  # noqa: F401 - REQUEST_BUDGET_S re-exported (replay)
     REQUEST_BUDGET_S,
     node_specs,
@@ -72,15 +74,26 @@ class EpisodeReport:
 
 @dataclass
 class GraphOptions:
+    """One run of the graph: what runs, how fast, where it records (``run_graph.py``'s flags
+    are generated from these fields, so each default is written here only)."""
+
     task: str = "pushing"
+    """Task config (a registered name or a YAML path) every node loads."""
     policy: str = ""
     """Policy directory (required to start agents)."""
-    mode: str = "lockstep"
+    mode: str = field(default="lockstep", metadata={"choices": ("lockstep", "realtime")})
+    """lockstep: the simulator waits for every agent's decision (= offline); realtime: it runs
+    on the wall clock and a late decision is late, as on robots."""
     speed: float = 1.0
-    mocap_rate_hz: float = 120.0
+    """Realtime: multiple of real time."""
+    mocap_rate_hz: float = field(default=120.0, metadata={"flag": "mocap_rate"})
+    """How often the simulator publishes every body's pose, as a mocap server [Hz]."""
     domain_id: int | None = None
+    """ROS_DOMAIN_ID of the run (default: one drawn from the process id, 100-200)."""
     record: str | None = None
+    """MCAP file the recorder writes (None: no recorder)."""
     log_dir: str = "runs/graph/logs"
+    """Where every node's log (and the servers' state files) go."""
     lockstep_timeout_s: float = 5.0
     """Lockstep: an agent silent this long (wall) is declared lost; well above the 1 s answer
     budget, so that only a dead agent, not a loaded machine, loses its robot."""
@@ -91,20 +104,25 @@ class GraphOptions:
     max_restarts: int = 2
     """A server or agent process that dies is restarted up to this many times per run; then
     the run stops (every robot gets a zero command)."""
-    failure: str = "config"
+    failure: str = field(default="config", metadata={"choices": ("config", "disabled")})
+    """config: the task's actuator failure; disabled: no robot fails."""
     teams: int = 1
     """Teams of N robots, each with its own payload and server, side by side in one world."""
     team_spacing_m: float = 3.0
+    """Distance between the teams' origins along y [m]."""
     agents_per_process: int = 1
     """Agent nodes per process (one executor); >1 keeps large graphs' process count modest."""
     request_budget_s: float | None = None
     """How long an agent waits for its field answer before acting on what it holds [s]. None:
     0.05 in real time (a decision must fit the 0.25 s period), 1.0 in lockstep (the simulator
     waits for every agent, so a loaded machine must not change the episode)."""
-    pose_reliability: str = "best_effort"
+    pose_reliability: str = field(
+        default="best_effort", metadata={"choices": POSE_RELIABILITY_CHOICES}
+    )
     """Mocap pose QoS, simulator and servers alike: ``best_effort`` (what vrpn_mocap offers;
     samples may be dropped under load) or ``reliable`` (none lost: lockstep = offline exactly)."""
     extra_sim_params: list[str] = field(default_factory=list)
+    """More ``-p name:=value`` arguments for the simulator node (tests)."""
 
 
 class Graph:

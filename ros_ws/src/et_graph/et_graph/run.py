@@ -19,16 +19,18 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
+from et_core.cli import options_from_args
+
 from et_graph.graph import EpisodeReport, Graph, GraphOptions, plot_run, read_recording
 
 
 def make_parser(root: Path) -> argparse.ArgumentParser:
-    """The command line; ``--policy`` and ``--out`` default under the repository ``root``."""
+    """The command line: the run's own flags, then one per ``GraphOptions`` field (its
+    docstring and default); ``--policy`` and ``--out`` default under the repository ``root``."""
+    from et_core.cli import add_dataclass_flags
     from et_core.evaluate import EVAL_SEED_BASE
-    from et_core.mocap import POSE_RELIABILITY_CHOICES
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--task", default="pushing")
     parser.add_argument("--policy", default=str(root / "policies" / "pushing-event"))
     parser.add_argument(
         "--comm-mode",
@@ -37,13 +39,8 @@ def make_parser(root: Path) -> argparse.ArgumentParser:
     )
     parser.add_argument("--episodes", type=int, default=3)
     parser.add_argument("--seed-base", type=int, default=EVAL_SEED_BASE)
-    parser.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
-    parser.add_argument("--speed", type=float, default=1.0, help="realtime: multiple of real time")
-    parser.add_argument("--mocap-rate", type=float, default=120.0)
-    parser.add_argument("--domain-id", type=int, default=None)
     parser.add_argument("--out", default=str(root / "runs" / "graph"))
     parser.add_argument("--no-record", action="store_true")
-    parser.add_argument("--teams", type=int, default=1, help="teams of N robots in one world")
     parser.add_argument(
         "--goal",
         type=float,
@@ -52,12 +49,11 @@ def make_parser(root: Path) -> argparse.ArgumentParser:
         metavar=("X", "Y"),
         help="goal [m] instead of the task's (the policy was trained for that)",
     )
-    parser.add_argument("--agents-per-process", type=int, default=1)
-    parser.add_argument(
-        "--pose-reliability",
-        default="best_effort",
-        choices=POSE_RELIABILITY_CHOICES,
-        help="mocap pose QoS (reliable: no sample lost, lockstep = offline exactly)",
+    add_dataclass_flags(
+        parser.add_argument_group("graph options"),
+        GraphOptions,
+        defaults_from_dataclass=True,
+        exclude=("policy", "record", "log_dir", "extra_sim_params"),
     )
     return parser
 
@@ -89,18 +85,13 @@ def main(argv: list[str] | None = None, *, root: Path | None = None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     record = None if args.no_record else str(out / "run.mcap")
-    options = GraphOptions(
-        task=args.task,
+    options = options_from_args(
+        GraphOptions,
+        args,
         policy=args.policy,
-        mode=args.mode,
-        speed=args.speed,
-        mocap_rate_hz=args.mocap_rate,
-        domain_id=args.domain_id,
         record=record,
         log_dir=str(out / "logs"),
-        teams=args.teams,
-        agents_per_process=args.agents_per_process,
-        pose_reliability=args.pose_reliability,
+        extra_sim_params=[],
     )
     graph = Graph(options)
     reports: list[EpisodeReport] = []

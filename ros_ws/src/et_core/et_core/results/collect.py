@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import subprocess
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -16,6 +15,7 @@ from et_core.evaluate import EvalResult, evaluate
 from et_core.layout import low_period_steps, schedule_on
 from et_core.modes import comm_mode
 from et_core.policy import METADATA_FILE, PolicyError, load_policy
+from et_core.provenance import DIRTY_SUFFIX, git_commit
 from et_core.results.format import rel
 from et_core.tasks import heuristic_for, make_env
 
@@ -164,24 +164,12 @@ def read_seeds_json(path: Path) -> tuple[SeedRows | None, str | None]:
         return None, f"{path}: {error}"
 
 
-def git_commit(root: Path) -> str:
+def page_commit(root: Path) -> str:
     """The commit the page is generated at, so that a reader can tell a stale page."""
-    out = subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"],
-        capture_output=True,
-        text=True,
-        cwd=root,
-        check=False,
+    commit = git_commit(root)
+    return commit.removesuffix(DIRTY_SUFFIX) + (
+        " (with uncommitted changes)" if commit.endswith(DIRTY_SUFFIX) else ""
     )
-    dirty = subprocess.run(
-        ["git", "status", "--porcelain", "--untracked-files=no"],
-        capture_output=True,
-        text=True,
-        cwd=root,
-        check=False,
-    )
-    commit = out.stdout.strip() or "unknown"
-    return commit + (" (with uncommitted changes)" if dirty.stdout.strip() else "")
 
 
 # ---- computations --------------------------------------------------------------------------
