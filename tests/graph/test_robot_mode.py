@@ -3,7 +3,6 @@ the robots (vrpn topics, sensor QoS, no /clock, real time, wall-clock stamps).""
 
 from __future__ import annotations
 
-import math
 import random
 import time
 from pathlib import Path
@@ -15,27 +14,16 @@ from et_core.policy import load_policy
 from et_core.rollout import run_episodes
 from et_core.tasks import make_env
 from et_graph.graph import executable
-from et_graph.rig import RigConfig, RobotSpec
-from et_graph.robots import launch_nodes, preflight, reset_estop, start, wait_agents
+from et_graph.rig import RigConfig
+from et_graph.robots import preflight, reset_estop
+from et_graph.standin import StandInRig, run_standin_episode, standin_rig_config
 
 ROOT = Path(__file__).resolve().parents[2]
 POLICY = ROOT / "policies" / "pushing-event"
 
 
 def rig_config(**changes) -> RigConfig:
-    robots = tuple(
-        RobotSpec(f"robot_{i}", f"/vrpn_mocap/robot_{i}/pose", f"/robot_{i}/cmd_vel")
-        for i in range(3)
-    )
-    base = {
-        "task": "pushing",
-        "policy": str(POLICY),
-        "payload_pose_topic": "/vrpn_mocap/payload/pose",
-        "robots": robots,
-        "domain_id": random.Random().randint(100, 200),
-    }
-    base.update(changes)
-    return RigConfig(**base)
+    return standin_rig_config(changes.pop("policy", POLICY), **changes)
 
 
 # The success run uses the high-rate policy: a fixed schedule does not flip on rounding-level
@@ -56,94 +44,11 @@ def solved_seeds(policy_dir: Path, count: int = 1) -> list[int]:
     return solved
 
 
-class Rig:
-    """A robot-mode run with its stand-in rig and a console subscribing to commands."""
+class Rig(StandInRig):
+    """The stand-in rig with the shipped pushing-event policy unless told otherwise."""
 
     def __init__(self, tmp_path: Path, seed: int, failure: str = "disabled", **changes) -> None:
-        self.rig = rig_config(**changes)
-        self.run = start(self.rig, tmp_path / "logs", str(tmp_path / "run.mcap"))
-        self.graph = self.run.graph
-        try:
-            self._start_rig(seed, failure)
-        except BaseException:
-            self.graph.stop()  # no node or ROS context left behind for the next test
-            raise
-
-    def _start_rig(self, seed: int, failure: str) -> None:
-        from geometry_msgs.msg import PoseStamped, Twist
-        from rclpy.qos import (
-            DurabilityPolicy,
-            QoSProfile,
-            ReliabilityPolicy,
-            qos_profile_sensor_data,
-        )
-        from std_msgs.msg import Bool
-
-        g = self.graph
-        g.start_process(
-            "rig",
-            [
-                executable("et_sim", "sim_node"),
-                "--ros-args",
-                "-p",
-                "mode:=realtime",
-                "-p",
-                "publish_clock:=false",
-                "-p",
-                f"failure:={failure}",
-            ],
-        )
-        from et_interfaces.srv import ResetEpisode
-
-        self.commands: list[tuple[float, float]] = []
-        self.payload: tuple[float, float] | None = None
-        g.node.create_subscription(
-            Twist,
-            "/robot_1/cmd_vel",
-            lambda m: self.commands.append((time.monotonic(), m.linear.x)),
-            10,
-        )
-        g.node.create_subscription(
-            PoseStamped,
-            "/vrpn_mocap/payload/pose",
-            lambda m: setattr(self, "payload", (m.pose.position.x, m.pose.position.y)),
-            qos_profile_sensor_data,
-        )
-        latched = QoSProfile(
-            depth=1,
-            reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL,
-        )
-        self.estop_pub = g.node.create_publisher(Bool, "/et/estop", latched)
-        self.estop_engaged = False
-        self.heartbeat = True
-        g.node.create_timer(0.1, self._heartbeat)
-        client = g.node.create_client(ResetEpisode, "/et/sim/reset")
-        deadline = time.monotonic() + 30
-        while not client.service_is_ready() and time.monotonic() < deadline:
-            g.spin_for(0.1)
-        self.seed, self.sim_reset = seed, client
-        g.call(client, ResetEpisode.Request(seed=seed, episode=0))  # place the objects
-
-    def _heartbeat(self) -> None:
-        from std_msgs.msg import Bool
-
-        if self.heartbeat:
-            self.estop_pub.publish(Bool(data=self.estop_engaged))
-
-    def go(self) -> None:
-        from et_interfaces.srv import ResetEpisode
-
-        launch_nodes(self.run)
-        wait_agents(self.run)
-        # Restart the rig's episode (a new index: the same one would be taken for a repeated
-        # request) as the robot-mode episode starts, so that robot 1's failure (when enabled)
-        # comes 5 s into it, as in training.
-        self.graph.call(self.sim_reset, ResetEpisode.Request(seed=self.seed, episode=1))
-        self.graph.call(self.graph.server_reset, ResetEpisode.Request(seed=0, episode=0))
-
-    def commands_since(self, t: float) -> list[float]:
-        return [u for stamp, u in self.commands if stamp >= t]
+        super().__init__(tmp_path, seed, failure, policy=changes.pop("policy", POLICY), **changes)
 
 
 def test_preflight_refuses_a_wrong_team_and_a_missing_body(tmp_path):
@@ -166,23 +71,15 @@ def test_robot_mode_drives_the_stand_in_rig_to_success(tmp_path):
     # The rig reproduces the paper's experiment: robot 1 stops 5 s into the episode. Robot mode
     # runs in real time, so answer timing (a 50 ms budget on a shared 2-core machine) makes each
     # run a slightly different episode: a second solved seed gets one more try.
-    config = load_task_config("pushing")
     distances = []
     for attempt, seed in enumerate(solved_seeds(SUCCESS_POLICY, count=2)):
-        (tmp_path / f"try{attempt}").mkdir()
-        rig = Rig(tmp_path / f"try{attempt}", seed, failure="config", policy=str(SUCCESS_POLICY))
-        try:
-            assert preflight(rig.graph, rig.rig) == []
-            rig.go()
-            rig.graph.spin_for(config.timing.control_period_s * config.timing.episode_steps + 1.0)
-            x, y = rig.payload
-            distances.append(math.hypot(config.episode.goal_m[0] - x, config.episode.goal_m[1] - y))
-        finally:
-            codes = rig.graph.stop()
-        assert all(code == 0 for code in codes.values()), codes
-        if distances[-1] <= config.success_radius_m:
+        episode = run_standin_episode(tmp_path / f"try{attempt}", SUCCESS_POLICY, "pushing", seed)
+        assert episode.preflight == []
+        assert all(code == 0 for code in episode.exit_codes.values()), episode.exit_codes
+        distances.append(episode.final_distance_m)
+        if episode.success:
             break
-    assert distances[-1] <= config.success_radius_m, f"payload ended {distances} m from the goal"
+    assert episode.success, f"payload ended {distances} m from the goal"
 
 
 def test_estop_heartbeat_and_watchdog_stop_the_robots(tmp_path):
