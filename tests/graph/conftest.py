@@ -10,8 +10,6 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-# scripts/graph_parity.py (test_parity.py imports its measure); the library is in et_graph.
-sys.path.insert(0, str(ROOT / "scripts"))
 
 
 def _train_tiny(out: Path, task: str, *extra: str) -> Path:

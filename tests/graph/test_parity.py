@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from graph_parity import measure
+from et_graph.parity import measure
 
 POLICY = Path(__file__).resolve().parents[2] / "policies" / "pushing-event"
 

@@ -1,0 +1,88 @@
+"""Parity of the ROS graph (lockstep) with the batched simulator's offline evaluation
+(``scripts/graph_parity.py`` prints it; ``tests/graph/test_parity.py`` asserts it)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from et_core.config import load_task_config
+from et_core.evaluate import EVAL_SEED_BASE
+from et_core.policy import load_policy
+from et_core.rollout import run_episodes
+from et_core.tasks import make_env
+
+from et_graph.graph import Graph, GraphOptions
+
+
+@dataclass
+class Parity:
+    """The same seeded episodes through the graph and offline (float64 and float32)."""
+
+    episodes: int
+    graph_success: float
+    offline_success: float
+    graph_mean_e: float
+    offline_mean_e: float
+    max_abs_e_diff: float
+    graph_mean_c: float
+    offline_mean_c: float
+    cost_equals_fields_returned: bool
+    same_cost_share: float
+    """Share of episodes with exactly the offline (float64) C."""
+    offline32_success: float
+    offline32_mean_e: float
+
+
+def measure(
+    policy_dir: str,
+    episodes: int,
+    mocap_rate: float = 40.0,
+    seed_base: int = EVAL_SEED_BASE,
+    log_dir: str = "runs/parity/logs",
+    robot_env_script: str | None = None,
+) -> Parity:
+    """Run ``episodes`` seeded episodes of ``policy_dir`` through the lockstep graph and the
+    batched simulator; ``robot_env_script`` runs the robot side in that environment."""
+    seeds = [seed_base + k for k in range(episodes)]
+    config = load_task_config("pushing")
+    policy = load_policy(policy_dir, config)
+    # The graph integrates in float64 (pymunk) and a loaded policy acts in float64: so does
+    # et_core.evaluate. The float32 simulator (what training runs) is reported beside it: the
+    # thresholds c, d > 0 make event-triggered episodes sensitive to rounding.
+    offline = run_episodes(
+        make_env(config, episodes, comm_mode=policy.comm_mode, dtype=torch.float64), policy, seeds
+    )
+    offline32 = run_episodes(make_env(config, episodes, comm_mode=policy.comm_mode), policy, seeds)
+    graph = Graph(
+        GraphOptions(
+            policy=policy_dir,
+            mocap_rate_hz=mocap_rate,
+            log_dir=log_dir,
+            robot_env_script=robot_env_script,
+        )
+    )
+    reports = []
+    try:
+        graph.start()
+        graph.wait_ready()
+        for k, seed in enumerate(seeds):
+            reports.append(graph.run_episode(k, seed))
+    finally:
+        graph.stop()
+    e_graph = torch.tensor([r.performance for r in reports])
+    c_graph = torch.tensor([r.comm_cost for r in reports])
+    return Parity(
+        episodes=episodes,
+        graph_success=sum(r.success for r in reports) / episodes,
+        offline_success=offline.success.float().mean().item(),
+        graph_mean_e=e_graph.mean().item(),
+        offline_mean_e=offline.performance.double().mean().item(),
+        max_abs_e_diff=(e_graph - offline.performance.double()).abs().max().item(),
+        graph_mean_c=c_graph.double().mean().item(),
+        offline_mean_c=offline.comm_cost.double().mean().item(),
+        cost_equals_fields_returned=all(r.comm_cost == r.fields_returned for r in reports),
+        same_cost_share=(c_graph == offline.comm_cost).double().mean().item(),
+        offline32_success=offline32.success.float().mean().item(),
+        offline32_mean_e=offline32.performance.double().mean().item(),
+    )
