@@ -474,3 +474,26 @@ def test_resend_until_every_agent_asked_and_server_state_round_trip(pushing, tmp
     (tmp_path / "broken.json").write_text('{"episode": 5}')
     with pytest.raises(ValueError, match="cannot resume from .*broken.json"):
         ServerState.load(str(tmp_path / "broken.json"))
+    # Timer trigger (robot mode): the step the team is at follows from step 0's time.
+    ServerState.of(server, started_s=100.0).save(path)
+    timed = ServerState.load(path)
+    assert timed.started_s == 100.0 and timed.step_at(100.1, 0.25) == 1
+    assert timed.step_at(110.0, 0.25) == 41  # steps 0-40 frozen by then; 41 is next
+    with pytest.raises(ValueError, match="no timer episode"):
+        state.step_at(110.0, 0.25)
+
+
+def test_the_estop_latch_file_survives_a_restart_and_fails_safe(tmp_path):
+    """An agent restarted after a crash reads the latch its predecessor wrote: engaged stays
+    engaged; no file is released; a file it cannot read counts as engaged."""
+    from et_agent.safety import LatchFile
+
+    latch = LatchFile(str(tmp_path / "robot_0.estop"))
+    assert not latch.engaged()
+    latch.save(True)
+    assert LatchFile(latch.path).engaged()
+    latch.save(False)
+    assert not LatchFile(latch.path).engaged()
+    (tmp_path / "garbled.estop").write_text("???")
+    assert LatchFile(str(tmp_path / "garbled.estop")).engaged()
+    assert LatchFile(str(tmp_path)).engaged()  # a directory: unreadable, so stop

@@ -15,7 +15,7 @@ from et_core.rollout import run_episodes
 from et_core.tasks import make_env
 from et_graph.graph import executable
 from et_graph.rig import RigConfig
-from et_graph.robots import preflight, reset_estop
+from et_graph.robots import drive, preflight, reset_estop
 from et_graph.standin import StandInRig, run_standin_episode, standin_rig_config
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -135,6 +135,43 @@ def test_estop_heartbeat_and_watchdog_stop_the_robots(tmp_path):
         assert later and all(u == 0.0 for u in later)
     finally:
         rig.graph.stop()
+
+
+def test_robot_mode_restarts_a_crashed_server_and_agent_with_their_state(tmp_path):
+    """SIGKILL of the server: robot mode restarts it, it takes up the running episode at the
+    team's step with its ledger, and the robots drive again. SIGKILL of an agent while the
+    e-stop is latched: the restarted agent starts stopped, and only a deliberate reset
+    releases it."""
+    import signal
+
+    rig = Rig(tmp_path, EVAL_SEED_BASE)
+    run, graph = rig.run, rig.graph
+    try:
+        rig.go()
+        drive(run, 3.0)
+        assert any(abs(u) > 1e-3 for u in rig.commands_since(time.monotonic() - 2.0))
+        graph.kill("server", signal.SIGKILL, expected=False)
+        drive(run, 8.0)
+        assert [n.split(" (")[0] for n in run.restarts] == ["server died"], run.restarts
+        resumed = [ln for ln in graph.logs["server"].read_text().splitlines() if "resumed" in ln]
+        assert resumed and "resumed episode 0 at step" in resumed[0], resumed
+        assert int(resumed[0].split("at step ")[1].split()[0]) >= 12  # >= 3 s in, not step 0
+        assert any(abs(u) > 1e-3 for u in rig.commands_since(time.monotonic() - 2.0))
+        rig.estop_engaged = True
+        drive(run, 1.0)
+        rig.estop_engaged = False  # the heartbeat says "released" from now on
+        graph.kill("agent_1", signal.SIGKILL, expected=False)
+        drive(run, 6.0)
+        assert len(run.restarts) == 2 and run.restarts[1].startswith("agent_1 died")
+        after_restart = rig.commands_since(time.monotonic() - 3.0)
+        assert after_restart and all(u == 0.0 for u in after_restart)
+        assert "e-stop engaged before this agent started" in graph.logs["agent_1"].read_text()
+        assert all(done for done, _ in reset_estop(run).values())
+        t = time.monotonic()
+        drive(run, 2.0)
+        assert any(abs(u) > 1e-3 for u in rig.commands_since(t))
+    finally:
+        graph.stop()
 
 
 def test_geofence_holds_robots_outside_the_workspace(tmp_path):

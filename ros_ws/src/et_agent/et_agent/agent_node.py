@@ -33,7 +33,7 @@ from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
 from et_agent.agent_logic import AgentLogic, Answer, BroadcastKind, PendingStep, StepCycle
-from et_agent.safety import SafetyConfig, SafetyLayer
+from et_agent.safety import LatchFile, SafetyConfig, SafetyLayer
 
 # Every parameter, described (et_ros.params): read once at start-up, so all are read-only;
 # rclpy refuses a value outside a (low, high) range at declaration, so no bound is rechecked.
@@ -76,6 +76,7 @@ PARAMETERS = {
         "safety: this robot's mocap pose topic (default /vrpn_mocap/<robot_name>/pose)",
     ),
     "estop_topic": ("safety: the latched std_msgs/Bool e-stop topic (True = stop)",),
+    "latch_file": ("safety: the e-stop latch's file: a restarted agent starts stopped",),
 }
 
 
@@ -156,7 +157,15 @@ class AgentNode(Node):
         self.create_service(Trigger, "~/reset_estop", self.on_reset_estop)
         self.create_timer(0.1, self.safety_watchdog, clock=self.steady)
         self.safety_reasons: list[str] = []
-        return SafetyLayer(config)
+        safety = SafetyLayer(config)
+        latch_path = p("latch_file", "").value
+        self.latch = LatchFile(latch_path) if latch_path else None
+        if self.latch is not None and self.latch.engaged():
+            safety.state.estop_engaged = True
+            self.get_logger().error(
+                f"e-stop engaged before this agent started ({latch_path}): stopped until a reset"
+            )
+        return safety
 
     def on_pose(self, msg: PoseStamped) -> None:
         self.safety.on_pose(self.now_s(), msg.pose.position.x, msg.pose.position.y)
@@ -164,10 +173,14 @@ class AgentNode(Node):
     def on_estop(self, msg: Bool) -> None:
         if msg.data and not self.safety.state.estop_engaged:
             self.get_logger().error("e-stop engaged: stopping")
+            if self.latch is not None:
+                self.latch.save(True)
         self.safety.on_estop(self.now_s(), msg.data)
 
     def on_reset_estop(self, request: Trigger.Request, response: Trigger.Response):
         response.success, response.message = self.safety.reset_estop(self.now_s())
+        if response.success and self.latch is not None:
+            self.latch.save(False)
         # (rclpy refuses two severities from one logging call site: two calls.)
         if response.success:
             self.get_logger().warning(f"e-stop reset requested: {response.message}")

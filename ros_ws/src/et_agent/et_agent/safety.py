@@ -12,11 +12,15 @@ be sent and, when it is zero, why:
   it. Zero as well when every heartbeat is older than ``estop_timeout_s`` (a dead e-stop
   publisher stops the robots too);
 - geofence: zero when the robot's mocap position leaves the workspace rectangle.
+
+The latch survives a restart of the agent when it is kept in a file (:class:`LatchFile`): an
+agent restarted after a crash starts stopped if the e-stop was engaged and not reset.
 """
 
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -142,3 +146,27 @@ class SafetyLayer:
         if reasons or not np.all(np.isfinite(u)):
             return np.zeros(2), reasons or ["non-finite command"]
         return np.clip(u, self.low, self.high), []
+
+
+class LatchFile:
+    """The e-stop latch kept on disk (``engaged`` or ``released``, written atomically), so
+    that a restarted agent does not forget a stop: a missing file is released, an unreadable
+    one engaged (when in doubt, stop)."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+
+    def engaged(self) -> bool:
+        try:
+            with open(self.path) as stream:
+                return stream.read().strip() != "released"
+        except FileNotFoundError:
+            return False
+        except OSError:
+            return True
+
+    def save(self, engaged: bool) -> None:
+        tmp = f"{self.path}.tmp"
+        with open(tmp, "w") as stream:
+            stream.write("engaged\n" if engaged else "released\n")
+        os.replace(tmp, self.path)

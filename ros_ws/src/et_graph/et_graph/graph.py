@@ -412,7 +412,7 @@ class Graph:
         while not all((t, episode) in self.results for t in teams):
             if time.monotonic() - start > timeout_s:
                 raise TimeoutError(f"episode {episode} did not finish within {timeout_s} s")
-            self._restart_dead(restarts, f"step {self.last_tick[1]}")
+            self.restart_dead(restarts, f"step {self.last_tick[1]}")
             if on_step and self.last_tick[0] == episode and self.last_tick[1] > seen_step:
                 seen_step = self.last_tick[1]
                 on_step(seen_step)
@@ -443,7 +443,7 @@ class Graph:
         self.team_reports[episode] = reports
         return reports[0]
 
-    def _restart_dead(self, restarts: list[str], when: str) -> None:
+    def restart_dead(self, restarts: list[str], when: str) -> None:
         """Restart every server or agent process that died (up to ``max_restarts`` each),
         noting it in ``restarts``; a dead simulator, or one restart too many, ends the run.
         Other processes (the recorder) are not restarted: a new recorder would overwrite its

@@ -103,6 +103,13 @@ class RobotRun:
     reset_clients: dict[str, object] = field(default_factory=dict)
     """Robot name -> its agent's e-stop reset client (made once: a client made again for each
     call can miss its first answers while DDS matches it)."""
+    restarts: list[str] = field(default_factory=list)
+    """Every node restarted during the run, with its exit code and when."""
+
+    def state_file(self, name: str) -> str:
+        """Where a node keeps what its restart needs (the server's ledger and step, an
+        agent's e-stop latch): in the run's log directory."""
+        return str(Path(self.graph.options.log_dir).resolve() / name)
 
 
 def start(rig: RigConfig, log_dir: Path, record: str | None) -> RobotRun:
@@ -127,8 +134,12 @@ def start(rig: RigConfig, log_dir: Path, record: str | None) -> RobotRun:
 
 def launch_nodes(run: RobotRun) -> None:
     """Start the server (snapshots on its timer), the recorder (if recording) and one agent per
-    robot with the safety layer."""
+    robot with the safety layer. A previous run's state files are not this run's: a new run is
+    a deliberate start (a stop still asserted reaches the agents on the latched e-stop)."""
     rig, graph = run.rig, run.graph
+    Path(graph.options.log_dir).mkdir(parents=True, exist_ok=True)
+    for name in ["server.state.json", *(f"{r.name}.estop" for r in rig.robots)]:
+        Path(run.state_file(name)).unlink(missing_ok=True)
     policy = str(Path(rig.policy).resolve())
     names = [r.name for r in rig.robots]
     common = ["--ros-args", "-p", f"task:={rig.task}"]
@@ -149,6 +160,8 @@ def launch_nodes(run: RobotRun) -> None:
             f"pose_topics:=[{','.join([rig.payload_pose_topic, *(r.pose_topic for r in rig.robots)])}]",
             "-p",
             f"stale_after_s:={rig.watchdog_s}",
+            "-p",
+            f"state_file:={run.state_file('server.state.json')}",
         ],
     )
     if graph.options.record:
@@ -196,6 +209,8 @@ def launch_nodes(run: RobotRun) -> None:
                 f"estop_topic:={rig.estop_topic}",
                 "-p",
                 f"estop_timeout_s:={rig.estop_timeout_s}",
+                "-p",
+                f"latch_file:={run.state_file(f'{robot.name}.estop')}",
                 "-r",
                 f"__node:={agent_node_name(robot.name)}",
             ],
@@ -223,6 +238,18 @@ def reset_estop(run: RobotRun, timeout_s: float = 5.0) -> dict[str, tuple[bool, 
         answer = run.graph.call(client, Trigger.Request(), timeout_s=timeout_s)
         results[robot.name] = (bool(answer.success), answer.message)
     return results
+
+
+def drive(run: RobotRun, seconds: float) -> None:
+    """Spin for ``seconds`` of the running episode, restarting a crashed server or agent
+    (``GraphOptions.max_restarts`` each; a restarted server takes up the step and ledger from
+    its state file, a restarted agent its e-stop latch). Raises RuntimeError when a node dies
+    once too often: the caller stops the team."""
+    graph = run.graph
+    start_s = time.monotonic()
+    while (elapsed := time.monotonic() - start_s) < seconds:
+        graph.restart_dead(run.restarts, f"{elapsed:.1f} s into the episode")
+        graph.spin_for(min(0.1, seconds - elapsed))
 
 
 def wait_agents(run: RobotRun, timeout_s: float = 60.0) -> None:
@@ -287,7 +314,7 @@ def main(argv: list[str] | None = None, *, root: Path | None = None) -> int:
 
     # SIGTERM ends the run as Ctrl-C does: every node stopped, final zero commands sent.
     signal.signal(signal.SIGTERM, signal.default_int_handler)
-    interrupted = False
+    interrupted, failure = False, ""
     try:
         launch_nodes(run)
         wait_agents(run)
@@ -295,13 +322,20 @@ def main(argv: list[str] | None = None, *, root: Path | None = None) -> int:
 
         graph.call(graph.server_reset, ResetEpisode.Request(seed=0, episode=0))
         config = graph.config
-        graph.spin_for(config.timing.control_period_s * (config.timing.episode_steps + 2))
+        drive(run, config.timing.control_period_s * (config.timing.episode_steps + 2))
     except (KeyboardInterrupt, ExternalShutdownException):
         interrupted = True
+    except RuntimeError as error:
+        failure = str(error)
     finally:
         codes = graph.stop()  # SIGINT to every node: each sends its robot a zero command
+    for note in run.restarts:
+        print(f"run_robots: {note}")
     if interrupted:
         print(f"run_robots: interrupted; robots stopped; exit codes {codes}")
+    elif failure:
+        print(f"run_robots: stopped the team: {failure}", file=sys.stderr)
+        return 1
     else:
         print(f"run_robots: done; exit codes {codes}")
     return 1 if any(code not in (0, None) for code in codes.values()) else 0

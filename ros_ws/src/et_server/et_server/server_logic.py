@@ -388,14 +388,29 @@ class ServerState:
     episode: int
     ledger: CostLedger
     goal_m: tuple[float, float] | None = None
+    started_s: float | None = None
+    """Timer trigger (robot mode): the node clock's time [s] the episode's step 0 was frozen
+    at, so that a restarted server takes up the step the team is at; None in lockstep (the
+    simulator's tick says the step)."""
 
     @classmethod
-    def of(cls, server: ObservationServer) -> ServerState:
-        return cls(server.episode, server.ledger, server.builder.goal_m)
+    def of(cls, server: ObservationServer, started_s: float | None = None) -> ServerState:
+        return cls(server.episode, server.ledger, server.builder.goal_m, started_s)
+
+    def step_at(self, now_s: float, period_s: float) -> int:
+        """The control step a timer-driven episode is at ``now_s`` (the next to freeze)."""
+        if self.started_s is None:
+            raise ValueError("no timer episode in this state")
+        return int((now_s - self.started_s) // period_s) + 1
 
     def save(self, path: str) -> None:
         """Written atomically (a temporary file renamed): a crash never leaves half a file."""
-        state = {"episode": self.episode, "ledger": self.ledger.to_dict(), "goal_m": self.goal_m}
+        state = {
+            "episode": self.episode,
+            "ledger": self.ledger.to_dict(),
+            "goal_m": self.goal_m,
+            "started_s": self.started_s,
+        }
         tmp = f"{path}.tmp"
         with open(tmp, "w") as stream:
             json.dump(state, stream)
@@ -407,11 +422,12 @@ class ServerState:
         try:
             with open(path) as stream:
                 state = json.load(stream)
-            goal = state.get("goal_m")
+            goal, started = state.get("goal_m"), state.get("started_s")
             return cls(
                 int(state["episode"]),
                 CostLedger.from_dict(state["ledger"]),
                 None if goal is None else (float(goal[0]), float(goal[1])),
+                None if started is None else float(started),
             )
         except (OSError, ValueError, KeyError, TypeError, IndexError) as error:
             raise ValueError(f"cannot resume from {path}: {error}") from error

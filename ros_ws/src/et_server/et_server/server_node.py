@@ -177,8 +177,10 @@ class ServerNode(Node):
                 RELIABLE if applied_type == "twist_stamped" else 10,
             )
         self.timer_step: int | None = None
+        self.timer_started_s: float | None = None
         if self.trigger == "timer":
             self.create_timer(self.config.timing.control_period_s, self.on_period)
+            self.resume_timer_episode()
         self.create_subscription(StepTick, "et/tick", self.on_tick, RELIABLE)
         self.broadcast_pub = self.create_publisher(PayloadBroadcast, "et/broadcast", RELIABLE)
         self.cost_pub = self.create_publisher(CommCost, "et/comm_cost", RELIABLE)
@@ -217,6 +219,9 @@ class ServerNode(Node):
             return
         tick = StepTick(episode=self.logic.episode, step=self.timer_step)
         tick.header.stamp = self.get_clock().now().to_msg()
+        if self.timer_step == 0:
+            self.timer_started_s = self.now_s()
+            self.save_state()
         self.freeze_trigger.arm(tick, self.steady_s())
         self.timer_step += 1
         self.try_freeze()
@@ -224,7 +229,33 @@ class ServerNode(Node):
     def save_state(self) -> None:
         """The episode, its ledger and goal, for a restart (atomically)."""
         if self.state_file:
-            ServerState.of(self.logic).save(self.state_file)
+            ServerState.of(self.logic, self.timer_started_s).save(self.state_file)
+
+    def now_s(self) -> float:
+        """The node clock [s] (wall clock in robot mode, where the timer trigger runs)."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def resume_timer_episode(self) -> None:
+        """Timer trigger, at start-up: a server restarted during a running episode takes it
+        up at the step the team is at, with its ledger (nothing to do if none runs)."""
+        if not self.state_file or not os.path.exists(self.state_file):
+            return
+        try:
+            state = ServerState.load(self.state_file)
+        except ValueError as error:
+            self.get_logger().error(str(error))
+            return
+        if state.started_s is None:
+            return
+        step = state.step_at(self.now_s(), self.config.timing.control_period_s)
+        if step >= self.config.timing.episode_steps:
+            return
+        state.restore(self.logic)
+        self.was_reset, self.timer_step, self.timer_started_s = True, step, state.started_s
+        self.get_logger().warning(
+            f"resumed episode {state.episode} at step {step} with its ledger "
+            f"(C = {state.ledger.episode_cost} so far) from {self.state_file}"
+        )
 
     def resume_episode(self, episode: int, step: int) -> bool:
         """A server (re)started mid-episode: take the running episode from the simulator's
@@ -252,7 +283,7 @@ class ServerNode(Node):
         self.was_reset = True
         if self.trigger == "timer":
             # Keep the robots' last poses: a real mocap stream does not restart with an episode.
-            self.timer_step = 0
+            self.timer_step, self.timer_started_s = 0, None
         self.applied_stamp = [None] * self.config.num_agents
         self.freeze_trigger.clear()
         self.current = None
