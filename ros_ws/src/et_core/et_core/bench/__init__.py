@@ -1,0 +1,1 @@
+"""Benchmark measurements (the scripts/bench_*.py command lines print their tables)."""
