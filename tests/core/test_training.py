@@ -849,6 +849,7 @@ def test_the_event_dr_recipe_starts_from_the_high_dr_run_of_its_seed(tmp_path):
     from et_core.train import build_config, parse_args
 
     assert warm_start_source("pushing-event-dr") == "pushing-high-dr"
+    assert warm_start_source("pushing-event") == "pushing-high"
     assert warm_start_source("pushing-high-dr") is None
     config = build_config(parse_args(["--recipe", "pushing-event-dr", "--seed", "1", "--out", "x"]))
     assert config.init_from == "runs/pushing-high-dr-s1/checkpoint.pt"

@@ -78,15 +78,32 @@ _EVENT_DR_WARM_START = [
     "--init-from", "runs/pushing-high-dr-s{seed}/checkpoint.pt",
 ]  # fmt: skip
 
+# Pushing, event-triggered (Tables III, IV): the fast recipe, warm-started from the high-rate
+# run of its seed as the -dr policy is (every request on at first), the request cost known
+# exactly, no requests for one's own fields, and the checkpoint of the best eq. (5) return
+# shipped (C weighs in at equal success). From scratch the best seeds reached success 0.99-1.0
+# at C 222-272 with E -77 to -94, and seeds disagreed (one never learned); warm-started, seeds 0
+# and 1 both reach 1.000 with E -74 to -75 (as pushing-high) at C 248-288, and training on to
+# 56,000 episodes found no better return (docs/experiments.md, session 8). Needs
+# runs/pushing-high-s<seed>/ first: about 20 + 28 minutes of one core.
+_EVENT_WARM_START = [
+    "--exact-request-cost",
+    "--never-request-self",
+    "--request-logit-init", "3",
+    "--init-from", "runs/pushing-high-s{seed}/checkpoint.pt",
+    "--select-by", "return",
+]  # fmt: skip
 RECIPES: dict[str, list[str]] = {
     f"{task}-{mode}": ["--task", task, "--comm-mode", mode, *flags]
     for task, modes, flags in (
         ("transport", ("event", "high"), _TRANSPORT),
-        ("pushing", ("event", "high"), _PUSHING),
+        ("pushing", ("high",), _PUSHING),
         ("pushing", ("low", "none"), _PUSHING_FIXED),
     )
     for mode in modes
 } | {
+    "pushing-event": ["--task", "pushing", "--comm-mode", "event", *_PUSHING,
+                      *_EVENT_WARM_START],
     "pushing-event-dr": ["--task", "pushing-dr", "--comm-mode", "event", *_PUSHING_DR,
                          *_EVENT_DR_WARM_START],
     "pushing-high-dr": ["--task", "pushing-dr", "--comm-mode", "high", *_PUSHING_DR],

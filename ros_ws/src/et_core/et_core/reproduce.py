@@ -3,7 +3,7 @@ validation shipped, the results page regenerated.
 
     source scripts/env.sh
     python scripts/reproduce.py                                   # 6 policies x seeds 0 1 2
-    python scripts/reproduce.py --policies pushing-event --seeds 0 1 2
+    python scripts/reproduce.py --policies pushing-high pushing-event --seeds 0 1 2
     python scripts/reproduce.py --search '{"actor_lr": [1e-4, 3e-4]}' --no-ship   # a grid
     python scripts/reproduce.py --address HOST:6379               # an existing Ray cluster
 
