@@ -41,6 +41,8 @@ class PoseRejected(ValueError):
 
 
 POSE_RELIABILITY_CHOICES = ("best_effort", "reliable")
+DEFAULT_POSE_RELIABILITY = "best_effort"
+"""What vrpn_mocap offers; reliable only against a reliable publisher."""
 """Mocap pose QoS reliability, as the simulator, the servers and the orchestrator spell it:
 ``best_effort`` is what vrpn_mocap offers and matches any publisher."""
 

@@ -19,7 +19,12 @@ import os
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from et_core.config import load_task_config
 from et_core.geometry import goal_problem
-from et_core.mocap import POSE_RELIABILITY_CHOICES, REJECTION_REASONS, yaw_from_quaternion
+from et_core.mocap import (
+    DEFAULT_POSE_RELIABILITY,
+    POSE_RELIABILITY_CHOICES,
+    REJECTION_REASONS,
+    yaw_from_quaternion,
+)
 from et_core.names import request_service
 from et_interfaces.msg import CommCost, CommEvent, PayloadBroadcast, StepTick
 from et_interfaces.srv import RequestFields, ResetEpisode, SetGoal
@@ -145,7 +150,7 @@ class ServerNode(Node):
         # best_effort matches any publisher; reliable (only against a reliable publisher, e.g.
         # the simulator with pose_reliability:=reliable) loses no sample, so a lockstep run is
         # the offline episode exactly: a best-effort reader may drop samples under CPU load.
-        reliability = p("pose_reliability", "best_effort").value
+        reliability = p("pose_reliability", DEFAULT_POSE_RELIABILITY).value
         if reliability not in POSE_RELIABILITY:
             raise ValueError(
                 f"pose_reliability must be one of {list(POSE_RELIABILITY)}, got {reliability!r}"

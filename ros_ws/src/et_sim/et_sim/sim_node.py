@@ -33,6 +33,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from et_sim.defaults import SIM_DEFAULTS
 from et_sim.sim_logic import (
     AckOutcome,
     LockstepBarrier,
@@ -115,26 +116,28 @@ class SimNode(Node):
     def __init__(self) -> None:
         super().__init__("et_sim")
         p = described(self, PARAMETERS)
-        task = p("task", "pushing").value
-        self.mode = p("mode", "lockstep").value
+        task = p("task", SIM_DEFAULTS["task"]).value
+        self.mode = p("mode", SIM_DEFAULTS["mode"]).value
         if self.mode not in ("lockstep", "realtime"):
             raise ValueError(f"parameter mode must be lockstep or realtime, got {self.mode!r}")
-        self.speed = float(p("speed", 1.0).value)
-        self.mocap_rate_hz = float(p("mocap_rate_hz", 120.0).value)
+        self.speed = float(p("speed", SIM_DEFAULTS["speed"]).value)
+        self.mocap_rate_hz = float(p("mocap_rate_hz", SIM_DEFAULTS["mocap_rate_hz"]).value)
         prefix = p("mocap_prefix", "/vrpn_mocap").value
         self.frame_id = p("frame_id", "world").value
-        self.lockstep_timeout_s = float(p("lockstep_timeout_s", 5.0).value)
+        self.lockstep_timeout_s = float(
+            p("lockstep_timeout_s", SIM_DEFAULTS["lockstep_timeout_s"]).value
+        )
         contact_model = p("contact_model", "spring").value
         # config | enabled | disabled (not on/off: YAML would read those as booleans)
-        failure = p("failure", "config").value
-        num_teams = int(p("teams", 1).value)
-        spacing = float(p("team_spacing_m", 3.0).value)
+        failure = p("failure", SIM_DEFAULTS["failure"]).value
+        num_teams = int(p("teams", SIM_DEFAULTS["teams"]).value)
+        spacing = float(p("team_spacing_m", SIM_DEFAULTS["team_spacing_m"]).value)
         self.config = load_task_config(task)
         n = self.config.num_agents
         robot_names = list(p("robot_names", [f"robot_{i}" for i in range(n)]).value)
         payload_name = p("payload_name", "payload").value
         self.publish_clock = bool(p("publish_clock", True).value)
-        reliability = p("pose_reliability", "best_effort").value
+        reliability = p("pose_reliability", SIM_DEFAULTS["pose_reliability"]).value
         if reliability not in POSE_RELIABILITY_CHOICES:
             raise ValueError(
                 f"pose_reliability must be one of {list(POSE_RELIABILITY_CHOICES)}, "
