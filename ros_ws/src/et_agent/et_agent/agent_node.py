@@ -17,7 +17,7 @@ import numpy as np
 import rclpy
 from et_core.config import load_task_config
 from et_core.layout import MASKED_VALUE, PolicyError
-from et_core.names import agent_node_name, request_service
+from et_core.names import AGENT_STEPS, BROADCAST, ESTOP, absolute, agent_node_name, request_service
 from et_core.runtime import load_runtime
 from et_interfaces.msg import AgentStep, PayloadBroadcast
 from et_interfaces.srv import RequestFields
@@ -114,9 +114,9 @@ class AgentNode(Node):
         self.stamped = p("cmd_type", "twist").value == "twist_stamped"
         self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, cmd_topic, 10)
         self.safety = self._make_safety(p, policy) if bool(p("safety", False).value) else None
-        self.step_pub = self.create_publisher(AgentStep, "et/agent_steps", RELIABLE)
+        self.step_pub = self.create_publisher(AgentStep, AGENT_STEPS, RELIABLE)
         self.client = self.create_client(RequestFields, request_service(self.robot_name))
-        self.create_subscription(PayloadBroadcast, "et/broadcast", self.on_broadcast, RELIABLE)
+        self.create_subscription(PayloadBroadcast, BROADCAST, self.on_broadcast, RELIABLE)
         self.last_broadcast_s: float | None = None
         self.last_own = np.full(self.num_dims, MASKED_VALUE)
         self.last_step_msg: AgentStep | None = None
@@ -150,7 +150,7 @@ class AgentNode(Node):
         # reliable) subscription gets a stop published before we started, and a best-effort
         # volatile one matches every other publisher (a volatile or best-effort publisher does
         # not match the latched subscription, and its stop would be silently lost).
-        estop_topic = p("estop_topic", "/et/estop").value
+        estop_topic = p("estop_topic", absolute(ESTOP)).value
         self.create_subscription(Bool, estop_topic, self.on_estop, LATCHED)
         self.create_subscription(Bool, estop_topic, self.on_estop, qos_profile_sensor_data)
         # The deliberate reset of the latched e-stop (refused while a source still says stop).

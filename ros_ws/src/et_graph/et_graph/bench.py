@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 from et_core.evaluate import EVAL_SEED_BASE
+from et_core.names import AGENT_STEPS, BROADCAST, in_namespace
 
 from et_graph.graph import Graph, GraphOptions
 
@@ -62,8 +63,10 @@ def lockstep_run(
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     try:
         ns = graph.team_namespace(0)  # latency is measured on team 0
-        graph.node.create_subscription(PayloadBroadcast, f"{ns}/et/broadcast", on_broadcast, qos)
-        graph.node.create_subscription(AgentStep, f"{ns}/et/agent_steps", on_step, qos)
+        graph.node.create_subscription(
+            PayloadBroadcast, in_namespace(ns, BROADCAST), on_broadcast, qos
+        )
+        graph.node.create_subscription(AgentStep, in_namespace(ns, AGENT_STEPS), on_step, qos)
         graph.wait_ready()
         speeds = []
         period = graph.config.timing.control_period_s * graph.config.timing.episode_steps

@@ -22,6 +22,20 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from et_core.mocap import DEFAULT_POSE_RELIABILITY, POSE_RELIABILITY_CHOICES
+from et_core.names import (
+    AGENT_STEPS,
+    BROADCAST,
+    COMM_COST,
+    COMM_EVENTS,
+    EPISODE_RESULT,
+    SERVER_RESET,
+    SERVER_SET_GOAL,
+    SIM_RESET,
+    SIM_SET_GOAL,
+    TICK,
+    absolute,
+    in_namespace,
+)
 from et_sim.defaults import SIM_DEFAULTS
 
 from et_graph.bringup import (  # noqa: F401 - REQUEST_BUDGET_S re-exported (replay)
@@ -270,29 +284,32 @@ class Graph:
             ns = self.team_namespace(team)
             self.node.create_subscription(
                 EpisodeResult,
-                f"{ns}/et/episode_result",
+                in_namespace(ns, EPISODE_RESULT),
                 lambda m, t=team: self.results.__setitem__((t, m.episode), m),
                 reliable,
             )
             self.node.create_subscription(
-                CommCost, f"{ns}/et/comm_cost", lambda m, t=team: self._on_cost(t, m), reliable
+                CommCost,
+                in_namespace(ns, COMM_COST),
+                lambda m, t=team: self._on_cost(t, m),
+                reliable,
             )
             self.node.create_subscription(
                 CommEvent,
-                f"{ns}/et/comm_events",
+                in_namespace(ns, COMM_EVENTS),
                 lambda m, t=team: self._on_event(t, m),
                 reliable,
             )
             self.server_resets.append(
-                self.node.create_client(ResetEpisode, f"{ns}/et/server/reset")
+                self.node.create_client(ResetEpisode, in_namespace(ns, SERVER_RESET))
             )
         self.node.create_subscription(
             StepTick,
-            f"{self.team_namespace(0)}/et/tick",
+            in_namespace(self.team_namespace(0), TICK),
             lambda m: setattr(self, "last_tick", (m.episode, m.step)),
             reliable,
         )
-        self.sim_reset = self.node.create_client(ResetEpisode, "/et/sim/reset")
+        self.sim_reset = self.node.create_client(ResetEpisode, absolute(SIM_RESET))
         self.server_reset = self.server_resets[0]
 
     def _on_cost(self, team: int, msg) -> None:
@@ -349,13 +366,13 @@ class Graph:
                 )
                 ready = ready and (
                     self.server_resets[team].service_is_ready()
-                    and self.node.count_publishers(f"{ns}/et/agent_steps") >= n
-                    and count(f"{ns}/et/broadcast") >= n + rec
-                    and count(f"{ns}/et/tick") >= 1 + rec + (1 if team == 0 else 0)
-                    and count(f"{ns}/et/agent_steps") >= 1 + rec
-                    and count(f"{ns}/et/comm_events") >= 1 + rec
-                    and count(f"{ns}/et/comm_cost") >= 1 + rec
-                    and count(f"{ns}/et/episode_result") >= 1 + rec
+                    and self.node.count_publishers(in_namespace(ns, AGENT_STEPS)) >= n
+                    and count(in_namespace(ns, BROADCAST)) >= n + rec
+                    and count(in_namespace(ns, TICK)) >= 1 + rec + (1 if team == 0 else 0)
+                    and count(in_namespace(ns, AGENT_STEPS)) >= 1 + rec
+                    and count(in_namespace(ns, COMM_EVENTS)) >= 1 + rec
+                    and count(in_namespace(ns, COMM_COST)) >= 1 + rec
+                    and count(in_namespace(ns, EPISODE_RESULT)) >= 1 + rec
                     and all(count(f"/{r}/cmd_vel") >= 1 + rec for r in robots)
                 )
             if ready:
@@ -473,8 +490,8 @@ class Graph:
         """Move the goal for the following episodes (simulator and every team's server)."""
         from et_interfaces.srv import SetGoal
 
-        clients = [self.node.create_client(SetGoal, "/et/sim/set_goal")] + [
-            self.node.create_client(SetGoal, f"{self.team_namespace(t)}/et/server/set_goal")
+        clients = [self.node.create_client(SetGoal, absolute(SIM_SET_GOAL))] + [
+            self.node.create_client(SetGoal, in_namespace(self.team_namespace(t), SERVER_SET_GOAL))
             for t in range(self.options.teams)
         ]
         for client in clients:
@@ -531,7 +548,7 @@ def read_recording(path: str | Path) -> dict:
             stamp = item.ros_msg.header.stamp
             position = item.ros_msg.pose.position
             payload.append((stamp.sec + stamp.nanosec * 1e-9, position.x, position.y))
-        elif topic == "/et/tick":
+        elif topic == absolute(TICK):
             ticks.add((item.ros_msg.episode, item.ros_msg.step))
             if item.ros_msg.step == 0:
                 stamp = item.ros_msg.header.stamp

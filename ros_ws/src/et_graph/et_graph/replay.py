@@ -20,12 +20,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from et_core.names import AGENT_STEPS, BROADCAST, TICK, absolute
 from et_server.recorder_node import message_class
 from mcap.reader import make_reader
 
 from et_graph.graph import REQUEST_BUDGET_S, Graph, GraphOptions, executable
 
-REPLAYED = ("/vrpn_mocap/", "/et/tick")
+REPLAYED = ("/vrpn_mocap/", absolute(TICK))
 
 
 @dataclass
@@ -82,7 +83,7 @@ def recorded_decisions(path: str | Path) -> dict[tuple[int, int, int], np.ndarra
     """Each agent's recorded command, by ``(episode, step, agent)``."""
     return _recorded(
         path,
-        "/et/agent_steps",
+        absolute(AGENT_STEPS),
         lambda m: (m.episode, m.step, m.agent),
         lambda m: np.asarray(m.control, dtype=float),
     )
@@ -92,7 +93,7 @@ def recorded_broadcasts(path: str | Path) -> dict[tuple[int, int], np.ndarray]:
     """The server's recorded snapshots, by ``(episode, step)``."""
     return _recorded(
         path,
-        "/et/broadcast",
+        absolute(BROADCAST),
         lambda m: (m.episode, m.step),
         lambda m: np.asarray(m.values, dtype=float),
     )
@@ -119,7 +120,7 @@ def replay(
         for m in read_messages(recording)
         if m[1].startswith(REPLAYED) or m[1].endswith("/applied_cmd_vel")
     ]
-    has_ticks = any(topic == "/et/tick" for _, topic, _, _ in messages)
+    has_ticks = any(topic == absolute(TICK) for _, topic, _, _ in messages)
     lockstep = lockstep and has_ticks
     graph = Graph(
         GraphOptions(
@@ -168,14 +169,14 @@ def replay(
     decisions: dict[tuple[int, int, int], np.ndarray] = {}
     graph.node.create_subscription(
         AgentStep,
-        "/et/agent_steps",
+        absolute(AGENT_STEPS),
         lambda m: decisions.setdefault((m.episode, m.step, m.agent), np.asarray(m.control)),
         reliable,
     )
     broadcasts: dict[tuple[int, int], np.ndarray] = {}
     graph.node.create_subscription(
         PayloadBroadcast,
-        "/et/broadcast",
+        absolute(BROADCAST),
         lambda m: broadcasts.setdefault((m.episode, m.step), np.asarray(m.values)),
         reliable,
     )
@@ -185,7 +186,7 @@ def replay(
         deadline = time.monotonic() + 60
         while not (
             graph.server_reset.service_is_ready()
-            and graph.node.count_subscribers("/et/broadcast") >= n + 0
+            and graph.node.count_subscribers(absolute(BROADCAST)) >= n + 0
         ):
             if time.monotonic() > deadline or graph.failed_processes():
                 raise RuntimeError(f"replay graph not ready: {graph.failed_processes()}")
@@ -207,7 +208,7 @@ def replay(
         # server before the simulator placed the bodies): find each episode's start stamp.
         starts = {}
         for _, topic, _, data in messages:
-            if topic == "/et/tick":
+            if topic == absolute(TICK):
                 tick = deserialize_message(data, StepTick)
                 if tick.step == 0:
                     stamp = tick.header.stamp.sec * 10**9 + tick.header.stamp.nanosec
@@ -216,7 +217,7 @@ def replay(
             # Causal order, as the lockstep simulator produced it: by stamp, a step's poses and
             # applied inputs before its tick. The recorder's log order is not causal (it may log
             # the next period's poses before a tick it received late).
-            messages.sort(key=lambda m: (header_stamp_ns(m[2], m[3]), m[1] == "/et/tick"))
+            messages.sort(key=lambda m: (header_stamp_ns(m[2], m[3]), m[1] == absolute(TICK)))
         start_wall, start_log = time.monotonic(), messages[0][0] if messages else 0
         reset_episodes: set[int] = set()
         for log_time, topic, _, data in messages:
@@ -235,7 +236,7 @@ def replay(
                         graph.spin_for(0.5)
                     graph.call(graph.server_reset, ResetEpisode.Request(seed=0, episode=episode))
             publishers[topic].publish(data)  # the recorded CDR bytes, as they were sent
-            if lockstep and topic == "/et/tick":
+            if lockstep and topic == absolute(TICK):
                 # As in the recorded run, nothing newer than step k is sent before every agent
                 # decided step k (bounded wait: a missing decision is reported, not waited on).
                 tick = deserialize_message(data, StepTick)

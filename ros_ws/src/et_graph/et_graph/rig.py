@@ -11,6 +11,7 @@ from pathlib import Path
 
 import yaml
 from et_core.config import build_dataclass
+from et_core.names import ESTOP, absolute
 
 
 @dataclass(frozen=True)
@@ -49,7 +50,7 @@ class RigConfig:
     """Optional stricter |u_omega| limit (0: the trained bound)."""
     watchdog_s: float = 0.5
     """Mocap, broadcast or server older than this stops the robots [s]."""
-    estop_topic: str = "/et/estop"
+    estop_topic: str = absolute(ESTOP)
     """Latched std_msgs/Bool e-stop (True = stop), with a heartbeat."""
     estop_timeout_s: float = 0.5
     """A heartbeat older than this stops the robots [s]."""

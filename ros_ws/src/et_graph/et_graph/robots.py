@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from et_core.config import load_task_config
-from et_core.names import agent_node_name
+from et_core.names import AGENT_STEPS, BROADCAST, absolute, agent_node_name
 
 from et_graph.graph import Graph, GraphOptions, executable
 from et_graph.rig import RigConfig, RobotSpec, load_rig
@@ -262,8 +262,8 @@ def wait_agents(run: RobotRun, timeout_s: float = 60.0) -> None:
             raise RuntimeError(f"nodes exited during start-up: {graph.failed_processes()}")
         if (
             graph.server_reset.service_is_ready()
-            and graph.node.count_publishers("/et/agent_steps") >= graph.num_agents
-            and graph.node.count_subscribers("/et/broadcast") >= graph.num_agents
+            and graph.node.count_publishers(absolute(AGENT_STEPS)) >= graph.num_agents
+            and graph.node.count_subscribers(absolute(BROADCAST)) >= graph.num_agents
         ):
             graph.spin_for(1.0)
             return

@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from et_core.config import load_task_config
+from et_core.names import SIM_RESET, absolute
 
 from et_graph.graph import executable
 from et_graph.rig import RigConfig, RobotSpec
@@ -110,7 +111,7 @@ class StandInRig:
         self.estop_engaged = False
         self.heartbeat = True
         g.node.create_timer(0.1, self._heartbeat)
-        client = g.node.create_client(ResetEpisode, "/et/sim/reset")
+        client = g.node.create_client(ResetEpisode, absolute(SIM_RESET))
         deadline = time.monotonic() + 30
         while not client.service_is_ready() and time.monotonic() < deadline:
             g.spin_for(0.1)

@@ -25,7 +25,15 @@ from et_core.mocap import (
     REJECTION_REASONS,
     yaw_from_quaternion,
 )
-from et_core.names import request_service
+from et_core.names import (
+    BROADCAST,
+    COMM_COST,
+    COMM_EVENTS,
+    SERVER_RESET,
+    SERVER_SET_GOAL,
+    TICK,
+    request_service,
+)
 from et_interfaces.msg import CommCost, CommEvent, PayloadBroadcast, StepTick
 from et_interfaces.srv import RequestFields, ResetEpisode, SetGoal
 from et_ros.main import run_nodes
@@ -186,10 +194,10 @@ class ServerNode(Node):
         if self.trigger == "timer":
             self.create_timer(self.config.timing.control_period_s, self.on_period)
             self.resume_timer_episode()
-        self.create_subscription(StepTick, "et/tick", self.on_tick, RELIABLE)
-        self.broadcast_pub = self.create_publisher(PayloadBroadcast, "et/broadcast", RELIABLE)
-        self.cost_pub = self.create_publisher(CommCost, "et/comm_cost", RELIABLE)
-        self.event_pub = self.create_publisher(CommEvent, "et/comm_events", RELIABLE)
+        self.create_subscription(StepTick, TICK, self.on_tick, RELIABLE)
+        self.broadcast_pub = self.create_publisher(PayloadBroadcast, BROADCAST, RELIABLE)
+        self.cost_pub = self.create_publisher(CommCost, COMM_COST, RELIABLE)
+        self.event_pub = self.create_publisher(CommEvent, COMM_EVENTS, RELIABLE)
         # One request service per agent: the requester's identity is the endpoint it calls
         # (which SROS2 permissions can restrict to that robot's enclave), not a message field.
         for index, name in enumerate(self.robot_names):
@@ -199,8 +207,8 @@ class ServerNode(Node):
                 lambda request, response, i=index: self.on_request(request, response, i),
                 qos_profile=REQUEST_QOS,
             )
-        self.create_service(ResetEpisode, "et/server/reset", self.on_reset)
-        self.create_service(SetGoal, "et/server/set_goal", self.on_set_goal)
+        self.create_service(ResetEpisode, SERVER_RESET, self.on_reset)
+        self.create_service(SetGoal, SERVER_SET_GOAL, self.on_set_goal)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.01, self.try_freeze, clock=self.steady)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)

@@ -22,6 +22,16 @@ from builtin_interfaces.msg import Time
 from et_core.config import load_task_config
 from et_core.geometry import goal_problem
 from et_core.mocap import POSE_RELIABILITY_CHOICES, quaternion_from_yaw
+from et_core.names import (
+    AGENT_STEPS,
+    BROADCAST,
+    EPISODE_RESULT,
+    SIM_RESET,
+    SIM_SET_GOAL,
+    TICK,
+    absolute,
+    in_namespace,
+)
 from et_interfaces.msg import AgentStep, EpisodeResult, PayloadBroadcast, StepTick
 from et_interfaces.srv import ResetEpisode, SetGoal
 from et_ros.main import run_nodes
@@ -186,9 +196,11 @@ class SimNode(Node):
                 key: self.create_publisher(PoseStamped, f"{prefix}/{name}/pose", pose_qos)
                 for key, name in zip(world_keys, bodies)
             }
-            team.tick_pub = self.create_publisher(StepTick, f"{team.namespace}/et/tick", RELIABLE)
+            team.tick_pub = self.create_publisher(
+                StepTick, in_namespace(team.namespace, TICK), RELIABLE
+            )
             team.result_pub = self.create_publisher(
-                EpisodeResult, f"{team.namespace}/et/episode_result", RELIABLE
+                EpisodeResult, in_namespace(team.namespace, EPISODE_RESULT), RELIABLE
             )
             team.applied_pubs = [
                 self.create_publisher(TwistStamped, f"/{name}/applied_cmd_vel", RELIABLE)
@@ -205,7 +217,7 @@ class SimNode(Node):
                 )
             self.create_subscription(
                 AgentStep,
-                f"{team.namespace}/et/agent_steps",
+                in_namespace(team.namespace, AGENT_STEPS),
                 lambda msg, tm=team: self.on_agent_step(tm, msg),
                 RELIABLE,
             )
@@ -213,15 +225,15 @@ class SimNode(Node):
             # their server never sent (a restarting server must not cost the team its robots).
             self.create_subscription(
                 PayloadBroadcast,
-                f"{team.namespace}/et/broadcast",
+                in_namespace(team.namespace, BROADCAST),
                 lambda msg, tm=team: setattr(tm, "broadcast", (msg.episode, msg.step)),
                 RELIABLE,
             )
             self.teams.append(team)
         self.sim = self.teams[0].sim  # the clock of every team
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
-        self.create_service(ResetEpisode, "/et/sim/reset", self.on_reset)
-        self.create_service(SetGoal, "/et/sim/set_goal", self.on_set_goal)
+        self.create_service(ResetEpisode, absolute(SIM_RESET), self.on_reset)
+        self.create_service(SetGoal, absolute(SIM_SET_GOAL), self.on_set_goal)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.waiting_since: float | None = None
         self.last_sent_s = 0.0
