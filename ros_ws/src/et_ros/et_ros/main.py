@@ -12,8 +12,14 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+_signalled: list[int] = []
+"""The signals received: a RuntimeError after one is the interrupted spin, not a fault."""
+
 
 def _interrupt(signum, frame) -> None:
+    # The KeyboardInterrupt may land inside rclpy's C++ take of a message, which pybind11 then
+    # reports as RuntimeError("Unable to convert call argument ..."): remember the signal.
+    _signalled.append(signum)
     raise KeyboardInterrupt
 
 
@@ -45,7 +51,7 @@ def run_nodes(
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
-        if rclpy.ok():
+        if rclpy.ok() and not _signalled:
             raise
     except (ValueError, ParameterException, InvalidParameterTypeException) as error:
         # (rclpy refuses a parameter outside its descriptor's range, or of the wrong type)
