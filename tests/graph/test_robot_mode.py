@@ -29,6 +29,11 @@ def rig_config(**changes) -> RigConfig:
 # The success run uses the high-rate policy: a fixed schedule does not flip on rounding-level
 # differences the way learned thresholds c, d > 0 can (see docs/graph.md, parity).
 SUCCESS_POLICY = POLICY.parent / "pushing-high"
+# The drive-to-success run: the high-rate policy trained with mocap noise and latency
+# (pushing-dr) in the paper's world. The paper-setting policies were trained on exact poses;
+# on a loaded machine the real-time samples arrive bunched (likely noisy velocity estimates),
+# and pushing-high then loses the payload (seen: 2.2 m short with one training beside it).
+ROBUST_POLICY = POLICY.parent / "pushing-high-dr"
 
 
 def solved_seeds(policy_dir: Path, count: int = 1) -> list[int]:
@@ -72,8 +77,10 @@ def test_robot_mode_drives_the_stand_in_rig_to_success(tmp_path):
     # runs in real time, so answer timing (a 50 ms budget on a shared 2-core machine) makes each
     # run a slightly different episode: a second solved seed gets one more try.
     distances = []
-    for attempt, seed in enumerate(solved_seeds(SUCCESS_POLICY, count=2)):
-        episode = run_standin_episode(tmp_path / f"try{attempt}", SUCCESS_POLICY, "pushing", seed)
+    for attempt, seed in enumerate(solved_seeds(ROBUST_POLICY, count=2)):
+        episode = run_standin_episode(
+            tmp_path / f"try{attempt}", ROBUST_POLICY, "pushing-dr", seed, sim_task="pushing"
+        )
         assert episode.preflight == []
         assert all(code == 0 for code in episode.exit_codes.values()), episode.exit_codes
         distances.append(episode.final_distance_m)
