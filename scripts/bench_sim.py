@@ -11,9 +11,32 @@ event-triggered masking and observation build. Prints a markdown table of the me
 from __future__ import annotations
 
 import argparse
+import statistics
+import time
 
 import torch
-from et_core.bench.sim import time_pushing, time_vmas_transport
+from et_core.bench.sim import time_pushing
+
+
+# The peer (VMAS, optional: not a dependency of et_core) is measured here, not in the package.
+def time_vmas_transport(batch: int, steps: int, repeats: int) -> float | None:
+    try:
+        import vmas
+    except ImportError:
+        return None
+    env = vmas.make_env("transport", num_envs=batch, device="cpu", continuous_actions=True, seed=0)
+    env.reset()
+    generator = torch.Generator().manual_seed(0)
+    actions = [torch.rand(batch, 2, generator=generator) * 2 - 1 for _ in range(env.n_agents)]
+    for _ in range(3):
+        env.step(actions)
+    rates = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(steps):
+            env.step(actions)
+        rates.append(batch * steps / (time.perf_counter() - start))
+    return statistics.median(rates)
 
 
 def main() -> int:

@@ -19,6 +19,8 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- graph parity (et_graph.parity) evaluates offline beside the graph -->
+  <exec_depend>python3-torch</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- launch/sim_graph.launch.py (apt and Docker installs; not on PyPI, so not in the venv) -->
   <exec_depend>launch</exec_depend>

@@ -31,23 +31,3 @@ def time_pushing(batch: int, compile_env: bool, steps: int, repeats: int) -> flo
             env.step(actions)
         rates.append(batch * steps / (time.perf_counter() - start))
     return statistics.median(rates)
-
-
-def time_vmas_transport(batch: int, steps: int, repeats: int) -> float | None:
-    try:
-        import vmas
-    except ImportError:
-        return None
-    env = vmas.make_env("transport", num_envs=batch, device="cpu", continuous_actions=True, seed=0)
-    env.reset()
-    generator = torch.Generator().manual_seed(0)
-    actions = [torch.rand(batch, 2, generator=generator) * 2 - 1 for _ in range(env.n_agents)]
-    for _ in range(3):
-        env.step(actions)
-    rates = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for _ in range(steps):
-            env.step(actions)
-        rates.append(batch * steps / (time.perf_counter() - start))
-    return statistics.median(rates)
