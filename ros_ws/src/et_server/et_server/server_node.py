@@ -248,47 +248,46 @@ class ServerNode(Node):
         """The node clock [s] (wall clock in robot mode, where the timer trigger runs)."""
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def resume_timer_episode(self) -> None:
-        """Timer trigger, at start-up: a server restarted during a running episode takes it
-        up at the step the team is at, with its ledger (nothing to do if none runs)."""
+    def saved_state(self) -> ServerState | None:
+        """The state file's content, or None when there is none (or it cannot be read, which
+        is logged): what a restarted server resumes from."""
         if not self.state_file or not os.path.exists(self.state_file):
-            return
+            return None
         try:
-            state = ServerState.load(self.state_file)
+            return ServerState.load(self.state_file)
         except ValueError as error:
             self.get_logger().error(str(error))
-            return
-        if state.started_s is None:
-            return
-        step = state.step_at(self.now_s(), self.config.timing.control_period_s)
-        if step >= self.config.timing.episode_steps:
-            return
+            return None
+
+    def resume(self, state: ServerState, step: int) -> None:
+        """Take up ``state``'s episode at ``step`` with its ledger and goal."""
         state.restore(self.logic)
-        self.was_reset, self.timer_step, self.timer_started_s = True, step, state.started_s
+        self.was_reset = True
         self.get_logger().warning(
             f"resumed episode {state.episode} at step {step} with its ledger "
             f"(C = {state.ledger.episode_cost} so far) from {self.state_file}"
         )
 
+    def resume_timer_episode(self) -> None:
+        """Timer trigger, at start-up: a server restarted during a running episode takes it
+        up at the step the team is at, with its ledger (nothing to do if none runs)."""
+        state = self.saved_state()
+        if state is None or state.started_s is None:
+            return
+        step = state.step_at(self.now_s(), self.config.timing.control_period_s)
+        if step >= self.config.timing.episode_steps:
+            return
+        self.resume(state, step)
+        self.timer_step, self.timer_started_s = step, state.started_s
+
     def resume_episode(self, episode: int, step: int) -> bool:
         """A server (re)started mid-episode: take the running episode from the simulator's
         tick, and its ledger from the state file when it holds that episode. False if there
         is nothing to resume (then the tick is not ours)."""
-        if self.was_reset or not self.state_file or not os.path.exists(self.state_file):
+        state = None if self.was_reset else self.saved_state()
+        if state is None or state.episode != episode:
             return False
-        try:
-            state = ServerState.load(self.state_file)
-        except ValueError as error:
-            self.get_logger().error(str(error))
-            return False
-        if state.episode != episode:
-            return False
-        state.restore(self.logic)
-        self.was_reset = True
-        self.get_logger().warning(
-            f"resumed episode {episode} at step {step} with its ledger "
-            f"(C = {state.ledger.episode_cost} so far) from {self.state_file}"
-        )
+        self.resume(state, step)
         return True
 
     def on_reset(self, request: ResetEpisode.Request, response: ResetEpisode.Response):
@@ -381,7 +380,7 @@ class ServerNode(Node):
             self.get_logger().warning(error, throttle_duration_sec=1.0)
             return
         stamped = isinstance(msg, TwistStamped)
-        now = self.get_clock().now().nanoseconds * 1e-9
+        now = self.now_s()
         self.applied_stamp[index] = stamp_seconds(msg.header.stamp) if stamped else now
         if self.freeze_trigger.tick is not None:
             self.try_freeze()
