@@ -476,53 +476,27 @@ def test_a_request_flood_on_one_service_spares_the_other_agents(graph, tiny_push
     flooded miss no answer. (Agent 0's own requests queue behind the flood on its service and
     can miss their 1 s budget: 2 of 150 steps here; on robots SROS2 keeps rogues off it.)"""
     from diagnostic_msgs.msg import DiagnosticArray
-    from et_interfaces.srv import RequestFields
+    from et_core.names import request_service
+    from et_graph.flood import RequestFlood, missed_answers
 
     graph.wait_ready()
-    from rclpy.qos import QoSProfile
-
-    # A deep reply queue on the rogue's side too: what is measured is the server, not the
-    # rogue dropping its own replies.
-    rogue = graph.node.create_client(
-        RequestFields, "/et/request_fields/robot_0", qos_profile=QoSProfile(depth=2000)
-    )
-    bogus = RequestFields.Request(
-        requester=0, step=10**6, agent_mask=[True] * 3, field_mask=[True] * 6
-    )
-    sent, answered = [], []
+    flood = RequestFlood(graph.node, request_service("robot_0"), rate_hz=500.0, count=2000)
     diagnostics: list[DiagnosticArray] = []
     graph.node.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
-
-    def flood() -> None:
-        if len(sent) < 2000:
-            future = rogue.call_async(bogus)
-            future.add_done_callback(lambda f: answered.append(f.result()))
-            sent.append(future)
-
-    timer = None
-
-    def start_flood(step: int) -> None:
-        nonlocal timer
-        if step == 10 and timer is None:
-            timer = graph.node.create_timer(0.002, flood)  # 500 requests/s
-
-    report = graph.run_episode(0, SEED, on_step=start_flood)
+    report = graph.run_episode(0, SEED, on_step=lambda step: step >= 10 and flood.start())
     deadline = time.monotonic() + 20
-    while (len(sent) < 2000 or len(answered) < len(sent)) and time.monotonic() < deadline:
+    while not flood.done and time.monotonic() < deadline:
         graph.spin_for(0.1)
-    graph.node.destroy_timer(timer)
+    flood.stop()
     graph.spin_for(1.5)
     codes = graph.stop()
     assert all(code == 0 for code in codes.values()), codes
-    assert len(sent) == 2000 and len(answered) == 2000  # none dropped silently
-    assert not any(a.accepted for a in answered)
+    assert len(flood.sent) == 2000 and len(flood.answered) == 2000  # none dropped silently
+    assert not any(a.accepted for a in flood.answered)
     assert report.lost_agents == [] and report.comm_cost == report.fields_returned
-    decided = [
-        m.ros_msg for m in read_ros2_messages(graph.options.record, topics=["/et/agent_steps"])
-    ]
-    assert [(m.step, m.agent) for m in decided if m.missed_fields and m.agent != 0] == []
-    agent_0_missed = sorted({m.step for m in decided if m.missed_fields and m.agent == 0})
-    print(f"agent 0 missed answers at steps {agent_0_missed} of 150")
+    misses = missed_answers(graph.options.record, num_agents=3)
+    assert [m.missed_steps for m in misses[1:]] == [[], []]
+    print(f"agent 0 missed answers at {misses[0].missed_steps} of {misses[0].requests} requests")
     events = sum(1 for _ in read_ros2_messages(graph.options.record, topics=["/et/comm_events"]))
     assert events < 3 * 150 + 4 * 150  # the agents' events + at most the budget per step
     server_log = graph.logs["server"].read_text()
