@@ -4,7 +4,8 @@
     python scripts/bench_time_to_target.py --runs runs --seeds 0 1 2
 
 For every mode and seed: the trainer's wall time (one core) and episode count at the first
-validation check whose success reaches the mode's target (the issue's Table III targets), and
+validation check whose success reaches the mode's target (the issue's Table III targets), plus,
+for a warm-started run (pushing-event), the whole training time of the run it started from, and
 the best validation success of the run. Validation is 200 episodes on the validation seeds; the
 shipped numbers come from the separate evaluation seeds (docs/results.md).
 """
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import statistics
 from pathlib import Path
 
@@ -35,28 +37,48 @@ def first_reaching(log: Path, target: float) -> tuple[float | None, int | None, 
     return (*hit, best)
 
 
+def source_wall_s(run: Path) -> float:
+    """The trainer time of the run that ``run`` was warm-started from (its ``--init-from``
+    checkpoint's run, trained to its end first), or 0.0: a warm-started policy's time to
+    target includes its source's."""
+    for name in ("policy-best", "policy"):
+        meta = run / name / "policy.json"
+        if meta.exists():
+            init_from = json.loads(meta.read_text())["train_config"].get("init_from")
+            if not init_from:
+                return 0.0
+            with (ROOT / init_from).parent.joinpath("log.csv").open(newline="") as stream:
+                return float(list(csv.DictReader(stream))[-1]["wall_s"])
+    return 0.0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=ROOT / "runs")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     args = parser.parse_args(argv)
-    print("| mode | target | seed | time to target [min] | episodes | best validation |")
-    print("|---|---:|---:|---:|---:|---:|")
+    print("| mode | target | seed | time to target [min] | of which its warm-start source "
+          "| episodes | best validation |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|")
     summary = []
     for mode, target in TARGETS.items():
         times = []
         for seed in args.seeds:
-            log = args.runs / f"pushing-{mode}-s{seed}" / "log.csv"
-            if not log.exists():
+            run = args.runs / f"pushing-{mode}-s{seed}"
+            if not (run / "log.csv").exists():
                 continue
-            wall, episodes, best = first_reaching(log, target)
+            wall, episodes, best = first_reaching(run / "log.csv", target)
+            source = source_wall_s(run)
             reached = wall is not None
+            total = (wall + source) / 60 if reached else float("inf")
             print(
-                f"| {mode} | {target:.2f} | {seed} | {wall / 60:.1f} | {episodes:,} | {best:.3f} |"
+                f"| {mode} | {target:.2f} | {seed} | {total:.1f} | {source / 60:.1f} "
+                f"| {episodes:,} | {best:.3f} |"
                 if reached
-                else f"| {mode} | {target:.2f} | {seed} | not reached | | {best:.3f} |"
+                else f"| {mode} | {target:.2f} | {seed} | not reached | {source / 60:.1f} "
+                f"| | {best:.3f} |"
             )
-            times.append(wall / 60 if reached else float("inf"))
+            times.append(total)
         if times:
             summary.append((mode, statistics.median(times), sum(t < float("inf") for t in times)))
     print()
