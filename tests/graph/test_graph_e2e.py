@@ -36,6 +36,8 @@ def graph(request, tmp_path, tiny_pushing_policy):
         # A mocap stream with reliable QoS (some drivers offer it), read reliably by the
         # server: nothing may be dropped, however loaded the machine.
         options.pose_reliability = "reliable"
+    if getattr(request, "param", None) == "realtime":
+        options.mode = "realtime"
     g = Graph(options)
     g.start()
     yield g
@@ -471,9 +473,9 @@ def test_hostile_poses_and_a_spoofed_request_change_nothing(graph, tiny_pushing_
 @pytest.mark.parametrize("graph", ["reliable_poses"], indirect=True)
 def test_a_request_flood_on_one_service_spares_the_other_agents(graph, tiny_pushing_policy):
     """A rogue client floods agent 0's request service with 500 bad requests/s for 4 s during
-    a lockstep episode (2,000 in all, bounded, loopback): every one is answered (none dropped
-    silently), the events and the log stay bounded, and the agents whose services were not
-    flooded miss no answer. (Agent 0's own requests queue behind the flood on its service and
+    a lockstep episode (2,000 in all, bounded, loopback): each is refused, or dropped and
+    counted as rate limited (none silently), the events and the log stay bounded, and the
+    agents whose services were not flooded miss no answer. (Agent 0's own requests queue behind the flood on its service and
     can miss their 1 s budget: 2 of 150 steps here; on robots SROS2 keeps rogues off it.)"""
     from diagnostic_msgs.msg import DiagnosticArray
     from et_core.names import request_service
@@ -484,14 +486,24 @@ def test_a_request_flood_on_one_service_spares_the_other_agents(graph, tiny_push
     diagnostics: list[DiagnosticArray] = []
     graph.node.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
     report = graph.run_episode(0, SEED, on_step=lambda step: step >= 10 and flood.start())
+
+    def counts() -> dict[str, int]:
+        statuses = [s for a in diagnostics for s in a.status if "requests robot_0" in s.name]
+        return {kv.key: int(kv.value) for kv in statuses[-1].values} if statuses else {}
+
     deadline = time.monotonic() + 20
-    while not flood.done and time.monotonic() < deadline:
+    while counts().get("rejected", 0) < 2000 and time.monotonic() < deadline:
         graph.spin_for(0.1)
     flood.stop()
     graph.spin_for(1.5)
     codes = graph.stop()
     assert all(code == 0 for code in codes.values()), codes
-    assert len(flood.sent) == 2000 and len(flood.answered) == 2000  # none dropped silently
+    # None dropped silently: each is answered (refused) or, beyond the endpoint's budget per
+    # step (rate limited), possibly dropped unanswered and counted.
+    assert len(flood.sent) == 2000 and counts()["rejected"] == 2000
+    assert counts()["rate limited"] > 0
+    assert 0 < counts()["dropped"] <= counts()["rate limited"]
+    assert len(flood.answered) == 2000 - counts()["dropped"]
     assert not any(a.accepted for a in flood.answered)
     assert report.lost_agents == [] and report.comm_cost == report.fields_returned
     misses = missed_answers(graph.options.record, num_agents=3)
@@ -501,9 +513,6 @@ def test_a_request_flood_on_one_service_spares_the_other_agents(graph, tiny_push
     assert events < 3 * 150 + 4 * 150  # the agents' events + at most the budget per step
     server_log = graph.logs["server"].read_text()
     assert server_log.count("rejected (") <= 30  # once a second, not once a request
-    statuses = [s for array in diagnostics for s in array.status if "requests robot_0" in s.name]
-    counts = {kv.key: int(kv.value) for kv in statuses[-1].values}
-    assert counts["rejected"] == 2000 and counts["rate limited"] > 0
 
 
 def test_a_crashed_server_is_restarted_and_resumes_with_its_ledger(graph):
@@ -559,6 +568,46 @@ def test_a_crashed_server_is_restarted_and_resumes_with_its_ledger(graph):
     assert charged_after > 0
     assert answered_after - before.step_costs.get(resumed_step, 0) <= charged_after
     assert charged_after <= answered_after + 3 * 6, (charged_after, answered_after)
+
+
+@pytest.mark.parametrize("graph", ["realtime"], indirect=True)
+def test_in_real_time_the_robots_stop_while_the_server_is_down_and_drive_again(graph):
+    """Real time (the simulator does not wait): SIGKILL of the server at step 40. While it is
+    down the agents get no broadcast, so each robot is at zero within the agent's stale
+    timeout (0.5 s) plus a control period; the orchestrator restarts the server, which takes
+    up the running episode at the simulator's tick, and the robots drive again."""
+    from mcap_ros2.reader import read_ros2_messages as read
+
+    graph.wait_ready()
+    killed: list[float] = []
+
+    def crash(step: int) -> None:
+        if step >= 40 and not killed:
+            killed.append(time.time())  # wall clock, as the recorder's log times
+            graph.kill("server", expected=False)
+
+    report = graph.run_episode(0, SEED, on_step=crash)
+    assert len(report.restarts) == 1 and report.restarts[0].startswith("server died"), report
+    assert report.lost_agents == []
+    log = graph.logs["server"].read_text()
+    resumed = next(line for line in log.splitlines() if "resumed episode 0 at step" in line)
+    resumed_at = float(resumed.split("[")[2].split("]")[0])
+    codes = graph.stop()
+    assert all(code == 0 for code in codes.values()), codes
+    assert read_recording(graph.options.record)["tick_steps"][-1] == (0, 150)
+    kill_s = killed[0]
+    for robot in range(3):
+        commands = [
+            (m.log_time_ns * 1e-9, abs(m.ros_msg.linear.x) + abs(m.ros_msg.angular.z))
+            for m in read(graph.options.record, topics=[f"/robot_{robot}/cmd_vel"])
+        ]
+        down = [(t, u) for t, u in commands if kill_s + 0.5 + 0.25 + 0.5 < t < resumed_at]
+        zero_from = next(t for t, u in commands if t > kill_s and u == 0.0)
+        print(f"robot {robot}: zero {zero_from - kill_s:.2f} s after the kill, "
+              f"server back after {resumed_at - kill_s:.2f} s")  # fmt: skip
+        assert zero_from - kill_s <= 0.5 + 0.25 + 0.5  # stale timeout + a period + slack
+        assert all(u == 0.0 for _, u in down)  # no command but zero while it is down
+        assert any(u > 0.0 for t, u in commands if t > resumed_at + 1.0)  # driving again
 
 
 def test_a_crashed_recorder_is_not_restarted_over_its_file(graph):

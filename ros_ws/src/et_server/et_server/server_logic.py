@@ -227,7 +227,8 @@ class ObservationServer:
     def count_rejection(self, endpoint: int) -> bool:
         """Count a request rejected on ``endpoint``'s service; True while the endpoint has had
         at most ``requests_per_step`` rejections this snapshot step (publish it as an event),
-        False beyond (counted as rate limited only). Valid requests are always served, so a
+        False beyond (counted as rate limited; the node drops it unanswered, since answering
+        a flood costs the CPU the other agents' answers need). Valid requests are always served, so a
         flood of bad requests on one service neither starves its agent nor floods the events,
         the log or the recording."""
         self.rejected_requests[endpoint] += 1
@@ -326,6 +327,25 @@ class TickKind(Enum):
     """The step waiting to be frozen: nothing to do."""
     NEW = "new"
     """A new step: wait for its poses and inputs, then freeze it."""
+
+
+def not_ready(
+    server: ObservationServer, applied_stamps: list[float | None], stamp_s: float
+) -> list[str]:
+    """What a snapshot at ``stamp_s`` still waits for: ``pose of <body>`` for every body
+    without a pose stamped at or after it, ``input of robot <i>`` for every robot whose applied
+    input up to it has not arrived (empty: ready)."""
+    poses = [
+        f"pose of {body}"
+        for body, track in server.tracks.items()
+        if track.last_stamp is None or track.last_stamp < stamp_s - 5e-7
+    ]
+    inputs = [
+        f"input of robot {i}"
+        for i, s in enumerate(applied_stamps)
+        if s is None or s < stamp_s - 5e-7
+    ]
+    return poses + inputs
 
 
 def inputs_ready(applied_stamps: list[float | None], stamp_s: float) -> bool:

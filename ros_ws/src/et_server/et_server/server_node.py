@@ -41,6 +41,7 @@ from et_ros.params import described
 from et_ros.qos import RELIABLE
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
@@ -50,12 +51,18 @@ from et_server.server_logic import (
     ServerState,
     TickKind,
     inputs_ready,
+    not_ready,
     resend_due,
 )
 
 # A deep request queue: a burst on one agent's service is answered (or refused) rather than
-# dropped by DDS before the server sees it.
-REQUEST_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+# dropped by DDS before the server sees it. The same depth is the answer writer's history: a
+# burst of answers (``drain_requests``) must fit in it until the client acknowledges them, or
+# a reliable answer lost on the way cannot be repaired.
+REQUEST_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+DRAIN_LIMIT = 100
+"""Requests served per request callback at most (``drain_requests``), so that the other
+callbacks (poses, ticks) still run between bursts."""
 POSE_RELIABILITY = dict(
     zip(POSE_RELIABILITY_CHOICES, (ReliabilityPolicy.BEST_EFFORT, ReliabilityPolicy.RELIABLE))
 )
@@ -200,19 +207,25 @@ class ServerNode(Node):
         self.event_pub = self.create_publisher(CommEvent, COMM_EVENTS, RELIABLE)
         # One request service per agent: the requester's identity is the endpoint it calls
         # (which SROS2 permissions can restrict to that robot's enclave), not a message field.
-        for index, name in enumerate(self.robot_names):
+        self.request_services = [
             self.create_service(
                 RequestFields,
                 request_service(name),
-                lambda request, response, i=index: self.on_request(request, response, i),
+                lambda request, response, i=index: self.on_request_service(request, response, i),
                 qos_profile=REQUEST_QOS,
             )
+            for index, name in enumerate(self.robot_names)
+        ]
         self.create_service(ResetEpisode, SERVER_RESET, self.on_reset)
         self.create_service(SetGoal, SERVER_SET_GOAL, self.on_set_goal)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.01, self.try_freeze, clock=self.steady)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.reported_rejections: dict[str, int] = {}
+        self.skipped_steps = 0
+        self.dropped_requests = [0] * len(self.robot_names)
+        """Rate-limited requests dropped unanswered, per agent service; on /diagnostics."""
+        """Steps never frozen (real time: the next tick came first); on /diagnostics."""
         self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
         # Re-send the current broadcast to agents that have not asked for this step yet: a
         # late-matched subscription or a lost message must not cost an agent its step.
@@ -363,14 +376,24 @@ class ServerNode(Node):
                 DiagnosticStatus(
                     level=DiagnosticStatus.OK,
                     name=f"et_server: requests {name}",
-                    message=f"{rejected} requests rejected, {limited} rate limited",
+                    message=f"{rejected} requests rejected, {limited} rate limited, "
+                    f"{self.dropped_requests[index]} of them dropped unanswered",
                     hardware_id=name,
                     values=[
                         KeyValue(key="rejected", value=str(rejected)),
                         KeyValue(key="rate limited", value=str(limited)),
+                        KeyValue(key="dropped", value=str(self.dropped_requests[index])),
                     ],
                 )
             )
+        array.status.append(
+            DiagnosticStatus(
+                level=DiagnosticStatus.WARN if self.skipped_steps else DiagnosticStatus.OK,
+                name="et_server: snapshots",
+                message=f"{self.skipped_steps} steps skipped",
+                values=[KeyValue(key="skipped steps", value=str(self.skipped_steps))],
+            )
+        )
         self.diagnostics_pub.publish(array)
 
     def on_applied(self, index: int, msg) -> None:
@@ -399,8 +422,23 @@ class ServerNode(Node):
             if self.current is not None and self.current.step == msg.step:
                 self.broadcast_pub.publish(self.current)
         elif kind is TickKind.NEW:
+            pending = self.freeze_trigger.tick
+            if pending is not None:
+                self.report_skipped(pending, msg.step)
             self.freeze_trigger.arm(msg, self.steady_s())
             self.try_freeze()
+
+    def report_skipped(self, pending: StepTick, next_step: int) -> None:
+        """Step ``pending`` was never frozen: the simulator (real time) ticked the next step
+        before its poses and inputs were in. Counted, and logged once a second with what it
+        waited for, so that a step without a broadcast is never silent."""
+        self.skipped_steps += 1
+        if self.logic.log_due(("snapshot", "skipped"), self.steady_s()):
+            waiting = not_ready(self.logic, self.applied_stamp, stamp_seconds(pending.header.stamp))
+            self.get_logger().warning(
+                f"step {pending.step} skipped ({self.skipped_steps} so far): step {next_step} "
+                f"began before its {', '.join(waiting) or 'data'} arrived"
+            )
 
     def try_freeze(self) -> None:
         trigger = self.freeze_trigger
@@ -445,9 +483,41 @@ class ServerNode(Node):
             self.broadcast_pub.publish(msg)
             self.current_sent_s = now_s
 
+    def on_request_service(
+        self, request: RequestFields.Request, response: RequestFields.Response, endpoint: int
+    ) -> RequestFields.Response:
+        answered = self.on_request(request, response, endpoint)
+        self.drain_requests(endpoint)
+        return answered or response  # the executor answers this one whatever: refused, empty
+
+    def drain_requests(self, endpoint: int, limit: int = DRAIN_LIMIT) -> None:
+        """Serve, in this callback, up to ``limit`` requests queued behind this one on the
+        same service. rclpy's executor takes one request per service per wait-set round (about
+        a millisecond here), so behind a flood an agent's own request would wait longer than
+        its answer budget, and the queue would overflow; drained, it waits only for the
+        requests ahead of it (tens of microseconds each to refuse). Rate-limited ones are
+        dropped unanswered (counted on ``/diagnostics``): answering a flood costs the CPU the
+        other agents' answers need."""
+        service = self.request_services[endpoint]
+        try:
+            for _ in range(limit):
+                with service.handle:
+                    request, header = service.handle.service_take_request(RequestFields.Request)
+                if header is None:
+                    return
+                response = self.on_request(request, RequestFields.Response(), endpoint)
+                if response is not None:
+                    service.send_response(response, header)
+                else:
+                    self.dropped_requests[endpoint] += 1
+        except InvalidHandle:
+            return  # the service is being destroyed (shutdown)
+
     def on_request(
         self, request: RequestFields.Request, response: RequestFields.Response, endpoint: int
-    ):
+    ) -> RequestFields.Response | None:
+        """Serve or refuse one request on ``endpoint``'s service; None: rate limited (refused
+        beyond the endpoint's budget this step), to be dropped."""
         answer = self.logic.handle_request(
             int(request.requester),
             int(request.step),
@@ -475,7 +545,7 @@ class ServerNode(Node):
                     f"({self.logic.rejected_requests[endpoint]} so far): {answer.error}"
                 )
             if not publish_event:
-                return response
+                return None
         event = CommEvent(
             episode=self.logic.episode,
             step=answer.step,
