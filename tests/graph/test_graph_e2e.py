@@ -13,7 +13,7 @@ from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.rollout import run_episodes
 from et_core.tasks import make_env
-from et_graph.graph import Graph, GraphOptions, executable, read_recording
+from et_graph.graph import DEAF_AFTER_S, Graph, GraphOptions, executable, read_recording
 from mcap_ros2.reader import read_ros2_messages
 
 SEED = EVAL_SEED_BASE + 5
@@ -515,6 +515,28 @@ def test_a_request_flood_on_one_service_spares_the_other_agents(graph, tiny_push
     assert server_log.count("rejected (") <= 30  # once a second, not once a request
 
 
+def _episode_with_a_server_crash(graph, at_step: int, at_kill=lambda: None):
+    """Episode 0 with the server SIGKILLed at step ``at_step``; checks the orchestrator
+    restarted it (named in the report, no robot lost). Returns the report, the kill's wall
+    time (as the node logs and the recorder stamp), the restarted server's "resumed" log line
+    and that line's wall time."""
+    killed: list[float] = []
+
+    def crash(step: int) -> None:
+        if step >= at_step and not killed:
+            killed.append(time.time())
+            graph.kill("server", expected=False)
+            at_kill()
+
+    report = graph.run_episode(0, SEED, on_step=crash)
+    # One restart; or, when the restarted server stayed deaf to DDS, a second one (noted).
+    assert report.restarts[0].startswith("server died") and len(report.restarts) in (1, 3), report
+    assert report.lost_agents == []
+    log = graph.logs["server"].read_text()
+    resumed = next(line for line in log.splitlines() if "resumed episode 0 at step" in line)
+    return report, killed[0], resumed, float(resumed.split("[")[2].split("]")[0])
+
+
 def test_a_crashed_server_is_restarted_and_resumes_with_its_ledger(graph):
     """SIGKILL of the server mid-episode (a crash, not a deliberate stop): the orchestrator
     restarts it, it resumes the running episode from the simulator's tick with the cost ledger
@@ -525,24 +547,17 @@ def test_a_crashed_server_is_restarted_and_resumes_with_its_ledger(graph):
 
     graph.wait_ready()
     state_file = Path(graph.options.log_dir).resolve() / "server.state.json"
-    killed, at_death = [], []
+    at_death = []
 
-    def crash(step: int) -> None:
-        if step >= 60 and not killed:
-            killed.append(time.time())  # wall clock, as the node logs stamp their lines
-            graph.kill("server", expected=False)
-            graph.processes["server"].wait(timeout=10)
-            at_death.append(ServerState.load(str(state_file)).ledger)
+    def at_kill() -> None:
+        graph.processes["server"].wait(timeout=10)
+        at_death.append(ServerState.load(str(state_file)).ledger)
 
-    report = graph.run_episode(0, SEED, on_step=crash)
-    assert len(report.restarts) == 1 and report.restarts[0].startswith("server died"), report
-    assert report.lost_agents == []
-    log = graph.logs["server"].read_text()
-    resumed = next(line for line in log.splitlines() if "resumed episode 0 at step" in line)
-    resumed_at = float(resumed.split("[")[2].split("]")[0])
+    report, killed_s, resumed, resumed_at = _episode_with_a_server_crash(graph, 60, at_kill)
     resumed_step = int(resumed.split("at step ")[1].split()[0])
-    print(f"server killed -> episode resumed in {resumed_at - killed[0]:.2f} s")
-    assert resumed_at - killed[0] <= 10.0  # target 5 s; loaded CI machines are slower
+    print(f"server killed -> episode resumed in {resumed_at - killed_s:.2f} s")
+    # Target 5 s; loaded CI machines are slower, and a deaf restart costs DEAF_AFTER_S more.
+    assert resumed_at - killed_s <= 10.0 + (DEAF_AFTER_S if len(report.restarts) > 1 else 0)
     codes = graph.stop()
     assert all(code == 0 for code in codes.values()), codes
     recording = read_recording(graph.options.record)
@@ -579,23 +594,10 @@ def test_in_real_time_the_robots_stop_while_the_server_is_down_and_drive_again(g
     from mcap_ros2.reader import read_ros2_messages as read
 
     graph.wait_ready()
-    killed: list[float] = []
-
-    def crash(step: int) -> None:
-        if step >= 40 and not killed:
-            killed.append(time.time())  # wall clock, as the recorder's log times
-            graph.kill("server", expected=False)
-
-    report = graph.run_episode(0, SEED, on_step=crash)
-    assert len(report.restarts) == 1 and report.restarts[0].startswith("server died"), report
-    assert report.lost_agents == []
-    log = graph.logs["server"].read_text()
-    resumed = next(line for line in log.splitlines() if "resumed episode 0 at step" in line)
-    resumed_at = float(resumed.split("[")[2].split("]")[0])
+    _, kill_s, _, resumed_at = _episode_with_a_server_crash(graph, 40)
     codes = graph.stop()
     assert all(code == 0 for code in codes.values()), codes
     assert read_recording(graph.options.record)["tick_steps"][-1] == (0, 150)
-    kill_s = killed[0]
     for robot in range(3):
         commands = [
             (m.log_time_ns * 1e-9, abs(m.ros_msg.linear.x) + abs(m.ros_msg.angular.z))

@@ -46,6 +46,10 @@ from et_graph.bringup import (  # noqa: F401 - REQUEST_BUDGET_S re-exported (rep
     team_robots,
 )
 
+DEAF_AFTER_S = 20.0
+"""A restarted server not heard broadcasting this long after its restart is restarted again
+(its normal resume takes 2-5 s here, up to 10 s on a loaded machine)."""
+
 
 def executable(package: str, name: str, prefixes: str | None = None) -> str:
     """The installed executable ``name`` of ``package``: ``<prefix>/lib/<package>/<name>`` for
@@ -163,6 +167,12 @@ class Graph:
         self.commands: dict[str, list[str]] = {}
         self.envs: dict[str, dict[str, str]] = {}
         self.restart_counts: dict[str, int] = {}
+        self.restarted_s: dict[str, float] = {}
+        """Servers restarted and not yet heard broadcasting: monotonic time of the restart."""
+        self.server_teams = {
+            f"server{team_namespace(options.teams, t).replace('/', '_')}": t
+            for t in range(options.teams)
+        }
         self.logs: dict[str, Path] = {}
         self.expected_exit: set[str] = set()
         self.num_agents = 0
@@ -265,7 +275,13 @@ class Graph:
     def init_ros(self) -> None:
         """Start the orchestrator's own node (clients, subscriptions); :meth:`start` calls it."""
         import rclpy
-        from et_interfaces.msg import CommCost, CommEvent, EpisodeResult, StepTick
+        from et_interfaces.msg import (
+            CommCost,
+            CommEvent,
+            EpisodeResult,
+            PayloadBroadcast,
+            StepTick,
+        )
         from et_interfaces.srv import ResetEpisode
         from rclpy.node import Node
         from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -279,9 +295,16 @@ class Graph:
         self.costs: dict[tuple[int, int], int] = {}
         self.fields: dict[tuple[int, int], int] = {}
         self.last_tick = (-1, -1)
+        self.last_broadcast_s = [0.0] * self.options.teams
         self.server_resets = []
         for team in range(self.options.teams):
             ns = self.team_namespace(team)
+            self.node.create_subscription(
+                PayloadBroadcast,
+                in_namespace(ns, BROADCAST),
+                lambda m, t=team: self.last_broadcast_s.__setitem__(t, time.monotonic()),
+                reliable,
+            )
             self.node.create_subscription(
                 EpisodeResult,
                 in_namespace(ns, EPISODE_RESULT),
@@ -367,7 +390,7 @@ class Graph:
                 ready = ready and (
                     self.server_resets[team].service_is_ready()
                     and self.node.count_publishers(in_namespace(ns, AGENT_STEPS)) >= n
-                    and count(in_namespace(ns, BROADCAST)) >= n + rec
+                    and count(in_namespace(ns, BROADCAST)) >= n + rec + 1
                     and count(in_namespace(ns, TICK)) >= 1 + rec + (1 if team == 0 else 0)
                     and count(in_namespace(ns, AGENT_STEPS)) >= 1 + rec
                     and count(in_namespace(ns, COMM_EVENTS)) >= 1 + rec
@@ -470,6 +493,7 @@ class Graph:
         noting it in ``restarts``; a dead simulator, or one restart too many, ends the run.
         Other processes (the recorder) are not restarted: a new recorder would overwrite its
         file; a killed one is mended with ``et_server.recover``."""
+        self._kill_deaf_servers(restarts, when)
         for name, code in self.failed_processes().items():
             if not name.startswith(("sim", "server", "agent")):
                 continue
@@ -485,6 +509,25 @@ class Graph:
             print(f"run_graph: {note}", file=sys.stderr)
             restarts.append(note)
             self._spawn(name, log_mode="a")
+            if name in self.server_teams:
+                self.restarted_s[name] = time.monotonic()
+
+    def _kill_deaf_servers(self, restarts: list[str], when: str) -> None:
+        """Kill a restarted server that has not broadcast within ``DEAF_AFTER_S``, so that
+        :meth:`restart_dead` starts it once more (counted against ``max_restarts``). After a
+        SIGKILL, a new Fast DDS participant on the same machine can stay deaf to its peers'
+        shared-memory traffic (eProsima/Fast-DDS#2811; seen here once in about ten server
+        crashes: the restarted server never got the simulator's tick)."""
+        now = time.monotonic()
+        for name, since in list(self.restarted_s.items()):
+            if self.last_broadcast_s[self.server_teams[name]] > since:
+                del self.restarted_s[name]  # it is heard and it speaks
+            elif now - since > DEAF_AFTER_S and self.processes[name].poll() is None:
+                del self.restarted_s[name]
+                note = f"{name} restarted {now - since:.0f} s before {when} but never broadcast"
+                print(f"run_graph: {note}: killing it to restart it again", file=sys.stderr)
+                restarts.append(note)
+                self.kill(name, expected=False)
 
     def set_goal(self, x_m: float, y_m: float) -> None:
         """Move the goal for the following episodes (simulator and every team's server)."""
