@@ -576,13 +576,21 @@ def test_a_crashed_server_is_restarted_and_resumes_with_its_ledger(graph):
             received[m.ros_msg.step] = received.get(m.ros_msg.step, 0) + m.ros_msg.fields_returned
     for step in range(resumed_step):
         assert received.get(step, 0) <= before.step_costs.get(step, 0), step
-    # What the restarted server charged is what it answered (its events are delivered), up to
-    # the killed server's own answers of the resumed step and one request retried across it.
-    charged_after = report.comm_cost - before.episode_cost
-    answered_after = sum(n for step, n in received.items() if step >= resumed_step)
-    assert charged_after > 0
-    assert answered_after - before.step_costs.get(resumed_step, 0) <= charged_after
-    assert charged_after <= answered_after + 3 * 6, (charged_after, answered_after)
+    # The restarted server charged what it answered. Its first events can go out before the
+    # recorder has discovered the new process (CI saw 48 fields so), so the per-step ledger
+    # (its state file at the end) is compared with the events from the step after the first
+    # recorded one on, up to one request retried across the crash.
+    final = ServerState.load(str(state_file)).ledger
+    assert final.episode_cost == report.comm_cost > before.episode_cost
+    first = min(step for step in received if step >= resumed_step)
+    later = range(first + 1, 150)
+    charged_later = sum(final.step_costs.get(step, 0) for step in later)
+    answered_later = sum(received.get(step, 0) for step in later)
+    assert charged_later > 0
+    assert answered_later <= charged_later <= answered_later + 3 * 6, (
+        charged_later,
+        answered_later,
+    )
 
 
 @pytest.mark.parametrize("graph", ["realtime"], indirect=True)
