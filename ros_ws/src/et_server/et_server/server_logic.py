@@ -177,10 +177,7 @@ class ObservationServer:
 
     def poses_ready(self, stamp_s: float) -> bool:
         """Every body has a pose stamped at or after ``stamp_s`` (minus half a microsecond)."""
-        return all(
-            track.last_stamp is not None and track.last_stamp >= stamp_s - 5e-7
-            for track in self.tracks.values()
-        )
+        return all(arrived(track.last_stamp, stamp_s) for track in self.tracks.values())
 
     # ---- snapshot -------------------------------------------------------------------------
     def freeze(self, step: int, stamp_s: float) -> Snapshot:
@@ -228,9 +225,9 @@ class ObservationServer:
         """Count a request rejected on ``endpoint``'s service; True while the endpoint has had
         at most ``requests_per_step`` rejections this snapshot step (publish it as an event),
         False beyond (counted as rate limited; the node drops it unanswered, since answering
-        a flood costs the CPU the other agents' answers need). Valid requests are always served, so a
-        flood of bad requests on one service neither starves its agent nor floods the events,
-        the log or the recording."""
+        a flood costs the CPU the other agents' answers need). Valid requests are always
+        served, so a flood of bad requests on one service neither starves its agent nor floods
+        the events, the log or the recording."""
         self.rejected_requests[endpoint] += 1
         step = None if self.snapshot is None else self.snapshot.step
         if step != self._budget_step:
@@ -338,20 +335,24 @@ def not_ready(
     poses = [
         f"pose of {body}"
         for body, track in server.tracks.items()
-        if track.last_stamp is None or track.last_stamp < stamp_s - 5e-7
+        if not arrived(track.last_stamp, stamp_s)
     ]
     inputs = [
-        f"input of robot {i}"
-        for i, s in enumerate(applied_stamps)
-        if s is None or s < stamp_s - 5e-7
+        f"input of robot {i}" for i, s in enumerate(applied_stamps) if not arrived(s, stamp_s)
     ]
     return poses + inputs
 
 
+def arrived(stamp: float | None, stamp_s: float) -> bool:
+    """A sample stamped ``stamp`` [s] (None: none yet) is at or after ``stamp_s``, with 0.5 us
+    of slack for the stamps' nanosecond rounding."""
+    return stamp is not None and stamp >= stamp_s - 5e-7
+
+
 def inputs_ready(applied_stamps: list[float | None], stamp_s: float) -> bool:
     """Every robot's applied input up to the step's time ``stamp_s`` has arrived (stamps in
-    seconds; 0.5 us of slack for the stamps' nanosecond rounding)."""
-    return all(s is not None and s >= stamp_s - 5e-7 for s in applied_stamps)
+    seconds)."""
+    return all(arrived(s, stamp_s) for s in applied_stamps)
 
 
 class FreezeTrigger:

@@ -223,9 +223,9 @@ class ServerNode(Node):
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.reported_rejections: dict[str, int] = {}
         self.skipped_steps = 0
+        """Steps never frozen (real time: the next tick came first); on /diagnostics."""
         self.dropped_requests = [0] * len(self.robot_names)
         """Rate-limited requests dropped unanswered, per agent service; on /diagnostics."""
-        """Steps never frozen (real time: the next tick came first); on /diagnostics."""
         self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
         # Re-send the current broadcast to agents that have not asked for this step yet: a
         # late-matched subscription or a lost message must not cost an agent its step.
