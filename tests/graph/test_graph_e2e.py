@@ -531,6 +531,8 @@ def _episode_with_a_server_crash(graph, at_step: int, at_kill=lambda: None):
     report = graph.run_episode(0, SEED, on_step=crash)
     # One restart; or, when the restarted server stayed deaf to DDS, a second one (noted).
     assert report.restarts[0].startswith("server died") and len(report.restarts) in (1, 3), report
+    # ... as a DDS participant id of its own, not on its dead predecessor's port.
+    assert "as DDS participant 31" in report.restarts[0], report
     assert report.lost_agents == []
     log = graph.logs["server"].read_text()
     resumed = next(line for line in log.splitlines() if "resumed episode 0 at step" in line)

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import itertools
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -44,6 +43,12 @@ from et_graph.bringup import (  # noqa: F401 - REQUEST_BUDGET_S re-exported (rep
     ros_args,
     team_namespace,
     team_robots,
+)
+from et_graph.domains import (
+    fresh_domain_id,
+    remove_stale_ports,
+    unused_participant_id,
+    write_participant_profile,
 )
 
 DEAF_AFTER_S = 20.0
@@ -110,7 +115,8 @@ class GraphOptions:
     )
     """How often the simulator publishes every body's pose, as a mocap server [Hz]."""
     domain_id: int | None = None
-    """ROS_DOMAIN_ID of the run (default: one drawn from the process id, 100-200)."""
+    """ROS_DOMAIN_ID of the run (default: one of 100-200 with no Fast DDS shared-memory
+    leftovers on this machine, in an order drawn from the process id: ``et_graph.domains``)."""
     record: str | None = None
     """MCAP file the recorder writes (None: no recorder)."""
     log_dir: str = "runs/graph/logs"
@@ -153,7 +159,7 @@ class Graph:
 
     def __init__(self, options: GraphOptions) -> None:
         self.options = options
-        self.domain_id = options.domain_id or random.Random(os.getpid()).randint(100, 200)
+        self.domain_id = options.domain_id or fresh_domain_id(seed=os.getpid())
         self.env = dict(os.environ)
         # Loopback only, in our own domain: nothing leaves this machine.
         self.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -167,6 +173,8 @@ class Graph:
         self.commands: dict[str, list[str]] = {}
         self.envs: dict[str, dict[str, str]] = {}
         self.restart_counts: dict[str, int] = {}
+        self.participant_ids: dict[str, int] = {}
+        """DDS participant ids given to restarted processes (``_fresh_participant``)."""
         self.restarted_s: dict[str, float] = {}
         """Servers restarted and not yet heard broadcasting: monotonic time of the restart."""
         self.server_teams = {
@@ -506,11 +514,29 @@ class Graph:
                 )
             self.restart_counts[name] = count + 1
             note = f"{name} died (exit code {code}) at {when}: restarted ({count + 1})"
+            note += self._fresh_participant(name)
             print(f"run_graph: {note}", file=sys.stderr)
             restarts.append(note)
             self._spawn(name, log_mode="a")
             if name in self.server_teams:
                 self.restarted_s[name] = time.monotonic()
+
+    def _fresh_participant(self, name: str) -> str:
+        """Make the next start of ``name`` join DDS as a participant id nobody holds (its own
+        Fast DDS profile), not as its dead predecessor, whose shared-memory port the survivors
+        still have mapped (``et_graph.domains``); returns the note for the report. A profile
+        file the user set is left alone."""
+        env = self.envs[name]
+        if "FASTRTPS_DEFAULT_PROFILES_FILE" in env and name not in self.participant_ids:
+            return ""
+        participant_id = unused_participant_id(
+            self.domain_id, taken=set(self.participant_ids.values())
+        )
+        self.participant_ids[name] = participant_id
+        profile = Path(self.options.log_dir) / f"{name}.participant{participant_id}.xml"
+        write_participant_profile(profile, participant_id)
+        self.envs[name] = {**env, "FASTRTPS_DEFAULT_PROFILES_FILE": str(profile.resolve())}
+        return f" as DDS participant {participant_id}"
 
     def _kill_deaf_servers(self, restarts: list[str], when: str) -> None:
         """Kill a restarted server that has not broadcast within ``DEAF_AFTER_S``, so that
@@ -525,7 +551,12 @@ class Graph:
             elif now - since > DEAF_AFTER_S and self.processes[name].poll() is None:
                 del self.restarted_s[name]
                 note = f"{name} restarted {now - since:.0f} s before {when} but never broadcast"
-                print(f"run_graph: {note}: killing it to restart it again", file=sys.stderr)
+                last_lines = self.logs[name].read_text(errors="replace").splitlines()[-3:]
+                print(
+                    f"run_graph: {note}: killing it to restart it again; its log ended with:\n  "
+                    + "\n  ".join(last_lines),
+                    file=sys.stderr,
+                )
                 restarts.append(note)
                 self.kill(name, expected=False)
 
@@ -573,6 +604,9 @@ class Graph:
                     f"run_graph: escalated to {signal.Signals(sig).name} for {names}",
                     file=sys.stderr,
                 )
+        # The ports of nodes that died by SIGKILL stay in /dev/shm; the next graph of this
+        # domain must not open them (et_graph.domains).
+        remove_stale_ports(self.domain_id)
         return {name: proc.returncode for name, proc in self.processes.items()}
 
 

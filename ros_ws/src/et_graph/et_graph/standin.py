@@ -13,7 +13,7 @@ episode's seed, while the goal stays the operator's, as on a real rig.
 from __future__ import annotations
 
 import math
-import random
+import os
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -21,6 +21,7 @@ from pathlib import Path
 from et_core.config import load_task_config
 from et_core.names import SIM_RESET, absolute
 
+from et_graph.domains import fresh_domain_id
 from et_graph.graph import executable
 from et_graph.rig import RigConfig, RobotSpec
 from et_graph.robots import launch_nodes, preflight, start, wait_agents
@@ -30,7 +31,8 @@ MOCAP_PREFIX = "/vrpn_mocap"
 
 
 def standin_rig_config(policy: str | Path, task: str = "pushing", **changes) -> RigConfig:
-    """The rig file of the stand-in: its topics, the task's robots, a random domain 100-200."""
+    """The rig file of the stand-in: its topics, the task's robots, a domain of 100-200 clear of
+    shared-memory leftovers (``et_graph.domains``)."""
     robots = tuple(
         RobotSpec(f"robot_{i}", f"{MOCAP_PREFIX}/robot_{i}/pose", f"/robot_{i}/cmd_vel")
         for i in range(load_task_config(task).num_agents)
@@ -40,7 +42,7 @@ def standin_rig_config(policy: str | Path, task: str = "pushing", **changes) -> 
         policy=str(policy),
         payload_pose_topic=f"{MOCAP_PREFIX}/payload/pose",
         robots=robots,
-        domain_id=random.Random().randint(100, 200),
+        domain_id=fresh_domain_id(seed=os.getpid()),
     )
     return replace(rig, **changes)
 
