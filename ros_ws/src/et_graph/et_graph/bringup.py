@@ -46,6 +46,12 @@ def team_namespace(teams: int, team: int) -> str:
     return "" if teams == 1 else f"/team_{team}"
 
 
+def server_process_name(teams: int, team: int) -> str:
+    """The process name of team ``team``'s server: ``server`` plus its namespace with ``_``
+    for ``/`` (``server``, ``server_team_1``); its log and state file are named after it."""
+    return "server" + team_namespace(teams, team).replace("/", "_")
+
+
 def team_robots(num_agents: int, team: int) -> list[str]:
     """The robot names of team ``team``: ``robot_<N * team + i>``."""
     return [f"robot_{num_agents * team + i}" for i in range(num_agents)]
@@ -78,7 +84,7 @@ def node_specs(options, num_agents: int) -> list[NodeSpec]:
     ]
     for team in range(o.teams):
         ns = team_namespace(o.teams, team)
-        suffix = ns.replace("/", "_")
+        name = server_process_name(o.teams, team)
         parameters: dict[str, Any] = {"task": o.task}
         if o.teams > 1:
             parameters |= {
@@ -91,11 +97,9 @@ def node_specs(options, num_agents: int) -> list[NodeSpec]:
             # The simulator's /clock is the poses' time base (the future-stamp check).
             "use_sim_time": True,
             # The episode's ledger survives a restart of this server.
-            "state_file": str(Path(o.log_dir).resolve() / f"server{suffix}.state.json"),
+            "state_file": str(Path(o.log_dir).resolve() / f"{name}.state.json"),
         }
-        specs.append(
-            NodeSpec(f"server{suffix}", "et_server", "server_node", "et_server", ns, parameters)
-        )
+        specs.append(NodeSpec(name, "et_server", "server_node", "et_server", ns, parameters))
     if o.record:
         specs.append(
             NodeSpec(

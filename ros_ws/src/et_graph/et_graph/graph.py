@@ -41,6 +41,7 @@ from et_graph.bringup import (  # noqa: F401 - REQUEST_BUDGET_S re-exported (rep
     REQUEST_BUDGET_S,
     node_specs,
     ros_args,
+    server_process_name,
     team_namespace,
     team_robots,
 )
@@ -177,10 +178,7 @@ class Graph:
         """DDS participant ids given to restarted processes (``_fresh_participant``)."""
         self.restarted_s: dict[str, float] = {}
         """Servers restarted and not yet heard broadcasting: monotonic time of the restart."""
-        self.server_teams = {
-            f"server{team_namespace(options.teams, t).replace('/', '_')}": t
-            for t in range(options.teams)
-        }
+        self.server_teams = {server_process_name(options.teams, t): t for t in range(options.teams)}
         self.logs: dict[str, Path] = {}
         self.expected_exit: set[str] = set()
         self.num_agents = 0
