@@ -11,6 +11,7 @@ task's (``train.task_defaults``).
 
 from __future__ import annotations
 
+import json
 import re
 
 # Pushing (Table II): 256 parallel episodes, four updates of 256 samples per parallel step
@@ -82,16 +83,22 @@ _EVENT_DR_WARM_START = [
 # run of its seed as the -dr policy is (every request on at first), the request cost known
 # exactly, no requests for one's own fields, and the checkpoint of the best eq. (5) return
 # shipped (C weighs in at equal success). From scratch the best seeds reached success 0.99-1.0
-# at C 222-272 with E -77 to -94, and seeds disagreed (one never learned); warm-started, seeds 0
-# and 1 both reach 1.000 with E -74 to -75 (as pushing-high) at C 248-288, and training on to
-# 56,000 episodes found no better return (docs/experiments.md, session 8). Needs
-# runs/pushing-high-s<seed>/ first: about 20 + 28 minutes of one core.
+# at C 222-272 with E -77 to -94, and seeds disagreed (one never learned); warm-started, seeds
+# reach 1.000 with E -74 to -76 (as pushing-high) but at C 248-341 with the paper's lambda =
+# 0.01: in our simulator a field is worth less than the transport it buys there (session 8).
+# lambda is eq. (5)'s price, which the paper set "by trial and error"; at 0.06 (0.03 was less
+# steady on validation) the learned gate keeps a handful of requests per episode (C about 6)
+# at the same success and E (docs/experiments.md, session 10). Needs runs/pushing-high-s<seed>/
+# first: about 20 + 28 minutes of one core.
+EVENT_PENALTY_LAMBDA = 0.06
+"""eq. (5)'s lambda of the pushing-event recipe (the task YAML keeps the paper's 0.01)."""
 _EVENT_WARM_START = [
     "--exact-request-cost",
     "--never-request-self",
     "--request-logit-init", "3",
     "--init-from", "runs/pushing-high-s{seed}/checkpoint.pt",
     "--select-by", "return",
+    "--task-overrides", json.dumps({"comm.penalty_lambda": EVENT_PENALTY_LAMBDA}),
 ]  # fmt: skip
 RECIPES: dict[str, list[str]] = {
     f"{task}-{mode}": ["--task", task, "--comm-mode", mode, *flags]
