@@ -42,7 +42,12 @@ def test_shipped_policy_reproduces_its_recorded_results(directory):
     assert metadata["task"] == task and metadata["comm_mode"] == mode
     assert metadata["train_config"]["task"] == config_name
     config = config_from_dict(metadata["task_config"])
-    assert config == load_task_config(config_name), (
+    # A recipe may price a received field differently (eq. 5's lambda, which the paper too set
+    # by trial and error: et_core.recipes.EVENT_PENALTY_LAMBDA); nothing else of the task may
+    # differ from its shipped config, and the difference is recorded.
+    overrides = metadata["train_config"].get("task_overrides") or {}
+    assert set(overrides) <= {"comm.penalty_lambda"}, overrides
+    assert config == load_task_config(config_name, overrides), (
         "shipped policies are trained on a shipped config"
     )
     policy = load_policy(directory, config)
