@@ -5,13 +5,13 @@ shared-memory transport, which keeps one ``/dev/shm/fastrtps_port<N>`` file (and
 ``sem.fastrtps_port<N>_mutex``) per participant port ``N``. The port numbers are the RTPS
 well-known ports of the domain (RTPS 2.2, 9.6.1.1: ``7400 + 250 * domain + ...``). A process that
 dies by SIGKILL -- our crash and fault tests, a robot's power cut -- leaves its ports behind, and
-a later participant of the same domain that is given the same participant id opens that stale
-port and can stay deaf to its peers (eProsima/Fast-DDS#2811). CI saw it: a server restarted
-twice in a row never heard the simulator, after earlier tests of the same pytest process had
-killed nodes in the same domain. So every graph takes a domain without such files and tidies
-the unused ones of its domain when it stops; and a process restarted after a crash joins as a
-participant id nobody holds (a Fast DDS XML profile), never on its dead predecessor's port, which
-the survivors still have mapped.
+a later participant of the same domain that is given the same participant id reopens that port
+(the survivors still have it mapped), which is the suspected way a restarted node stays deaf to
+its peers (eProsima/Fast-DDS#2811). CI saw a server restarted twice in a row never hear the
+simulator, with every earlier graph of its pytest process in the same domain; this machine has
+not reproduced it. So every graph takes a domain without such files and tidies the unused ones
+of its domain when it stops, and a process restarted after a crash joins as a participant id
+nobody holds (a Fast DDS XML profile), never on its dead predecessor's port.
 """
 
 from __future__ import annotations
