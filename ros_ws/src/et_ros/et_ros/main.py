@@ -14,7 +14,8 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 _signalled: list[int] = []
-"""The signals received: a RuntimeError after one is the interrupted spin, not a fault."""
+"""The signals received: the spin loop ends once there is one (and a RuntimeError after one is
+the context going down under the spin, not a fault)."""
 
 
 SPIN_PERIOD_S = 0.1
