@@ -3,7 +3,6 @@ the robots (vrpn topics, sensor QoS, no /clock, real time, wall-clock stamps).""
 
 from __future__ import annotations
 
-import random
 import time
 from pathlib import Path
 
@@ -201,10 +200,12 @@ def test_sigint_to_run_robots_stops_the_team_and_exits_0(tmp_path):
     import sys
 
     import yaml
+    from et_graph.domains import fresh_domain_id
     from et_graph.graph import Graph, GraphOptions
     from geometry_msgs.msg import Twist
 
-    domain = random.Random().randint(100, 200)
+    # A domain with no Fast DDS shared-memory leftovers of earlier (killed) tests' nodes.
+    domain = fresh_domain_id(seed=os.getpid())
     rig_file = tmp_path / "rig.yaml"
     rig_file.write_text(
         yaml.safe_dump(
