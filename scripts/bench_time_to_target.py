@@ -4,9 +4,9 @@
     python scripts/bench_time_to_target.py --runs runs --seeds 0 1 2
 
 For every mode and seed: the trainer's wall time (one core) and episode count at the first
-validation check whose success reaches the mode's target (the issue's Table III targets), plus,
-for a warm-started run (pushing-event), the whole training time of the run it started from, and
-the best validation success of the run. Validation is 200 episodes on the validation seeds; the
+validation check whose success reaches the mode's target (the issue's Table III targets; for
+pushing-event also C <= 130, Table IV), plus, for a warm-started run (pushing-event), the whole
+training time of the run it started from, and the best validation success of the run. Validation is 200 episodes on the validation seeds; the
 shipped numbers come from the separate evaluation seeds (docs/results.md).
 """
 
@@ -21,10 +21,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 TARGETS = {"event": 0.98, "high": 0.98, "low": 0.85, "none": 0.80}
 """Validation success each mode must reach (Table III targets of the reproduction issue)."""
+COMM_TARGETS = {"event": 130.0}
+"""Validation C a mode must also be at or below (Table IV: the paper's C for pushing-event)."""
 
 
-def first_reaching(log: Path, target: float) -> tuple[float | None, int | None, float]:
-    """(wall s, episodes) at the first validation >= target (None if never), best success."""
+def first_reaching(
+    log: Path, target: float, max_comm: float = float("inf")
+) -> tuple[float | None, int | None, float]:
+    """(wall s, episodes) at the first validation with success >= target and C <= max_comm
+    (None if never), and the best validation success."""
     best, hit = 0.0, (None, None)
     with log.open(newline="") as stream:
         for row in csv.DictReader(stream):
@@ -32,7 +37,8 @@ def first_reaching(log: Path, target: float) -> tuple[float | None, int | None, 
                 continue
             success = float(row["eval_success"])
             best = max(best, success)
-            if hit[0] is None and success >= target:
+            reached = success >= target and float(row["eval_comm_cost"]) <= max_comm
+            if hit[0] is None and reached:
                 hit = (float(row["wall_s"]), int(row["episodes"]))
     return (*hit, best)
 
@@ -63,19 +69,24 @@ def main(argv: list[str] | None = None) -> int:
     summary = []
     for mode, target in TARGETS.items():
         times = []
+        label = f"{target:.2f}" + (
+            f", C <= {COMM_TARGETS[mode]:.0f}" if mode in COMM_TARGETS else ""
+        )
         for seed in args.seeds:
             run = args.runs / f"pushing-{mode}-s{seed}"
             if not (run / "log.csv").exists():
                 continue
-            wall, episodes, best = first_reaching(run / "log.csv", target)
+            wall, episodes, best = first_reaching(
+                run / "log.csv", target, COMM_TARGETS.get(mode, float("inf"))
+            )
             source = source_wall_s(run)
             reached = wall is not None
             total = (wall + source) / 60 if reached else float("inf")
             print(
-                f"| {mode} | {target:.2f} | {seed} | {total:.1f} | {source / 60:.1f} "
+                f"| {mode} | {label} | {seed} | {total:.1f} | {source / 60:.1f} "
                 f"| {episodes:,} | {best:.3f} |"
                 if reached
-                else f"| {mode} | {target:.2f} | {seed} | not reached | {source / 60:.1f} "
+                else f"| {mode} | {label} | {seed} | not reached | {source / 60:.1f} "
                 f"| | {best:.3f} |"
             )
             times.append(total)

@@ -1,6 +1,7 @@
-"""The one-command reproduction through Ray Tune, at toy budgets: two seeds of one policy trained
-as Ray trials in a loopback-only namespace, the better one on validation shipped, every seed
-reported; a stopped reproduction resumes its trials."""
+"""The one-command reproduction through Ray Tune, at toy budgets: two seeds of two policies (one
+warm-started from the other) trained as Ray trials in a loopback-only namespace, the better seed
+on validation shipped, every seed reported; a stopped reproduction resumes its trials; the
+order Tune starts them in."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
+DONE = "trial-done.json"  # et_core.reproduce.DONE_FILE
 TINY_TRAINING = (
     "--episodes 8 --num-envs 4 --learning-starts 40 --batch-size 32 --buffer-size 2000 "
     "--hidden 16 --layers 2 --eval-every 4 --eval-episodes 4 --checkpoint-every 4 "
@@ -31,7 +33,8 @@ def test_reproduce_trains_ships_and_stays_on_loopback(tmp_path):
         sys.executable,
         str(ROOT / "scripts" / "reproduce.py"),
         "--policies",
-        "transport-event",
+        "pushing-event",
+        "pushing-high",
         "--seeds",
         "0",
         "1",
@@ -45,22 +48,25 @@ def test_reproduce_trains_ships_and_stays_on_loopback(tmp_path):
         "--train-args",
         TINY_TRAINING,
     ]
-    process = subprocess.Popen(
-        command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ
-    )
-    appeared: set[str] = set()
-    while process.poll() is None:  # Ray's servers would show here if they bound the host's
-        appeared |= listening_sockets() - before
-        time.sleep(1.0)
-    output = process.stdout.read()
+    # Into a file, not a pipe: Tune's progress tables would fill a pipe nobody reads until the end.
+    log = tmp_path / "reproduce.log"
+    with log.open("w") as stream:
+        process = subprocess.Popen(
+            command, stdout=stream, stderr=subprocess.STDOUT, text=True, env=os.environ
+        )
+        appeared: set[str] = set()
+        while process.poll() is None:  # Ray's servers would show here if they bound the host's
+            appeared |= listening_sockets() - before
+            time.sleep(1.0)
+    output = log.read_text()
     assert process.returncode == 0, output[-3000:]
     assert not appeared, f"listening on the host during the run: {sorted(appeared)}"
 
-    runs = [tmp_path / "runs" / f"transport-event-s{seed}" for seed in (0, 1)]
+    runs = [tmp_path / "runs" / f"pushing-high-s{seed}" for seed in (0, 1)]
     for run in runs:
         rows = (run / "log.csv").read_text().splitlines()
         assert len(rows) == 3, run  # header + 2 batches of 4 episodes
-    shipped = tmp_path / "policies" / "transport-event"
+    shipped = tmp_path / "policies" / "pushing-high"
     metadata = json.loads((shipped / "policy.json").read_text())
     validation = {
         run.name: json.loads((run / "policy-best" / "policy.json").read_text())["validation"]
@@ -74,8 +80,23 @@ def test_reproduce_trains_ships_and_stays_on_loopback(tmp_path):
     seeds = json.loads((shipped / "seeds.json").read_text())
     assert sorted(row["seed"] for row in seeds) == [0, 1]
     record = json.loads((tmp_path / "policies" / "reproduce.json").read_text())
-    assert record["trials"] == 2 and record["train_wall_s"] > 0
-    assert sorted(record["runs"]) == ["transport-event-s0", "transport-event-s1"]
+    assert record["trials"] == 4 and record["train_wall_s"] > 0 and record["invocations"] == 1
+    assert sorted(record["runs"]) == [
+        f"{name}-s{seed}" for name in ("pushing-event", "pushing-high") for seed in (0, 1)
+    ]
+    # One experiment, no barrier: each warm-started run started once its own source had ended,
+    # from that source's checkpoint.
+    for seed in (0, 1):
+        source = json.loads((tmp_path / "runs" / f"pushing-high-s{seed}" / DONE).read_text())
+        event_run = tmp_path / "runs" / f"pushing-event-s{seed}"
+        warm = json.loads((event_run / DONE).read_text())
+        assert not source["failed"] and not warm["failed"]
+        assert warm["invocation"] == source["invocation"]
+        assert warm["started_unix_s"] >= source["ended_unix_s"]
+        train_config = json.loads((event_run / "policy" / "policy.json").read_text())
+        assert train_config["train_config"]["init_from"] == str(
+            tmp_path / "runs" / f"pushing-high-s{seed}" / "checkpoint.pt"
+        )
 
     # Run again: every trial finds its finished checkpoint and resumes to the same budget, so
     # nothing is trained twice (the logs keep their two rows).
@@ -85,6 +106,8 @@ def test_reproduce_trains_ships_and_stays_on_loopback(tmp_path):
     assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
     for run in runs:
         assert len((run / "log.csv").read_text().splitlines()) == 3
+    progress = json.loads((tmp_path / "runs" / "reproduce-progress.json").read_text())
+    assert progress["invocations"] == 2 and progress["train_wall_s"] > record["train_wall_s"]
 
     # --ship-only ships what is trained, without Ray, and says so.
     shipped_only = subprocess.run(
@@ -92,4 +115,23 @@ def test_reproduce_trains_ships_and_stays_on_loopback(tmp_path):
     )
     assert shipped_only.returncode == 0, shipped_only.stdout[-3000:] + shipped_only.stderr[-3000:]
     record = json.loads((tmp_path / "policies" / "reproduce.json").read_text())
-    assert record["ship_only"] and record["train_wall_s"] is None and record["trials"] == 2
+    assert record["ship_only"] and record["train_wall_s"] is None and record["trials"] == 4
+
+
+def test_schedule_starts_sources_first_and_longest_budgets_first():
+    """Chains first (each source before its warm-started runs), then the independent runs with
+    the longest --max-wall-s first; --seeds order kept within a key."""
+    from et_core.recipes import warm_start_source
+    from et_core.reproduce import expected_wall_s, schedule
+
+    names = ["transport-high", "pushing-event-dr", "pushing-none", "pushing-event",
+             "pushing-high", "pushing-high-dr"]  # fmt: skip
+    trials = [{"name": n, "seed": s, "after": warm_start_source(n)} for n in names for s in (1, 0)]
+    order = [(t["name"], t["seed"]) for t in schedule(trials)]
+    assert order == [
+        ("pushing-high", 1), ("pushing-high", 0), ("pushing-high-dr", 1), ("pushing-high-dr", 0),
+        ("pushing-event-dr", 1), ("pushing-event-dr", 0), ("pushing-event", 1),
+        ("pushing-event", 0), ("pushing-none", 1), ("pushing-none", 0), ("transport-high", 1),
+        ("transport-high", 0),
+    ]  # fmt: skip
+    assert expected_wall_s("pushing-none") > expected_wall_s("transport-high") > 0

@@ -9,14 +9,18 @@ validation shipped, the results page regenerated.
 
 Each trial is ``et_core.train --recipe NAME --seed S`` (plus the search point's flags) in its own
 Ray worker with one CPU, writing ``runs/<name>-s<seed>[-<point>]/``; a trial whose checkpoint
-exists resumes it, so an interrupted reproduction continues where it stopped. Locally Ray starts
+exists resumes it, so an interrupted reproduction continues where it stopped. All trials run in
+one Tune experiment, in an order (``schedule``) where every source run starts before the
+warm-started runs that need it and the longest budgets start first; a warm-started trial waits
+only for its own source run to finish (no barrier between waves). Locally Ray starts
 in a network namespace of its own that has nothing but a loopback interface (``unshare -rn``; Ray's
 servers bind every interface, and there the only one is 127.0.0.1), with no dashboard and no usage
 reporting, ``--max-concurrent`` trainings at a time.
 Then, per policy, the seed whose best checkpoint scored highest on the validation seeds (never
 the evaluation seeds) is shipped with ``scripts/ship_policy.py`` (1000 evaluation episodes, every
 seed reported in ``seeds.json``), and ``scripts/make_results.py`` regenerates docs/results.md.
-The wall times go to ``policies/reproduce.json`` (shown on the results page).
+The wall times go to ``policies/reproduce.json`` (shown on the results page); a reproduction run
+again after a stop adds its time to the same total (``runs/reproduce-progress.json``).
 ``main`` is the command line (``scripts/reproduce.py``; ``python -m et_core.reproduce`` runs it
 with the current directory as the repository).
 """
@@ -87,9 +91,58 @@ def warm_start_args(runs: Path, name: str, seed: int, point: dict[str, Any]) -> 
     return [] if checkpoint is None else ["--init-from", str(checkpoint)]
 
 
+DONE_FILE = "trial-done.json"
+"""Written into a trial's run directory when its trial ends: ``{"invocation", "failed",
+"started_unix_s", "ended_unix_s"}``; a warm-started trial of the same invocation waits for its
+source's."""
+
+
+def expected_wall_s(name: str) -> float:
+    """Recipe ``name``'s wall budget (its last ``--max-wall-s``; 0 if it has none)."""
+    args = RECIPES[name]
+    flags = [i for i, a in enumerate(args) if a == "--max-wall-s"]
+    return float(args[flags[-1] + 1]) if flags else 0.0
+
+
+def schedule(trials: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The trials in the order Tune starts them (first in, first out): the runs of a warm-start
+    chain first, each source before the runs that start from it, then the independent runs,
+    each group with the longest wall budget first (so the short runs fill the ends). A
+    warm-started trial therefore only ever waits for a source that is already running: with
+    any number of concurrent slots, waiting cannot deadlock."""
+    sources = {t["after"] for t in trials if t["after"]}
+
+    def depth(name: str) -> int:
+        source = warm_start_source(name)
+        return 0 if source is None else 1 + depth(source)
+
+    def key(trial: dict[str, Any]) -> tuple[int, int, float]:
+        chained = trial["name"] in sources or trial["after"] is not None
+        return (0 if chained else 1, depth(trial["name"]), -expected_wall_s(trial["name"]))
+
+    return sorted(trials, key=key)  # stable: --policies and --seeds order within a key
+
+
+def wait_for_source(config: dict[str, Any], poll_s: float = 5.0) -> None:
+    """Block until the source run of a warm-started trial has ended in this invocation; a
+    RuntimeError if it failed."""
+    if not config["after"]:
+        return
+    done = Path(config["source_checkpoint"]).parent / DONE_FILE
+    while True:
+        if done.exists():
+            record = json.loads(done.read_text())
+            if record["invocation"] == config["invocation"]:
+                if record["failed"]:
+                    raise RuntimeError(f"source run {done.parent} failed")
+                return
+        time.sleep(poll_s)
+
+
 def train_trial(param: dict[str, Any]) -> None:
-    """One Ray Tune trial (``param["trial"]``: name, seed, point, out, extra): train a recipe at
-    a seed, reporting every log row to Tune."""
+    """One Ray Tune trial (``param["trial"]``: name, seed, point, out, extra, after,
+    source_checkpoint, invocation): wait for the source run if it is warm-started, train a
+    recipe at a seed, reporting every log row to Tune, and write ``DONE_FILE``."""
     import torch
     from ray import tune
 
@@ -98,6 +151,8 @@ def train_trial(param: dict[str, Any]) -> None:
     config = param["trial"]
     torch.set_num_threads(1)
     out = Path(config["out"])
+    wait_for_source(config)
+    started = time.time()
     argv = ["--recipe", config["name"], "--seed", str(config["seed"]), "--out", str(out)]
     for key, value in config["point"].items():
         argv += [f"--{key.replace('_', '-')}", str(value)]
@@ -109,7 +164,42 @@ def train_trial(param: dict[str, Any]) -> None:
     def report(row: dict[str, Any]) -> None:
         tune.report({k: v for k, v in row.items() if isinstance(v, (int, float))})
 
-    train.run(args, on_row=report)
+    def mark(failed: bool) -> None:
+        out.mkdir(parents=True, exist_ok=True)
+        record = {
+            "invocation": config["invocation"],
+            "failed": failed,
+            "started_unix_s": started,  # after the wait for the source run
+            "ended_unix_s": time.time(),
+        }
+        (out / DONE_FILE).write_text(json.dumps(record) + "\n")
+
+    try:
+        train.run(args, on_row=report)
+    except BaseException:
+        mark(failed=True)
+        raise
+    mark(failed=False)
+
+
+PROGRESS_FILE = "reproduce-progress.json"
+"""In ``--runs``: the trial set of the last reproduction and the training wall time its
+invocations have spent on it so far."""
+
+
+def add_wall_time(runs: Path, trials: list[dict[str, Any]], wall_s: float) -> tuple[float, int]:
+    """Add this invocation's ``wall_s`` to the training time of its trial set: a reproduction
+    stopped (a session's end) and run again resumes its trials, so its wall time is the sum
+    over its invocations. A different trial set starts from zero. (total s, invocations)."""
+    path = runs / PROGRESS_FILE
+    key = sorted(t["out"] for t in trials)
+    record = json.loads(path.read_text()) if path.exists() else {}
+    if record.get("trials") != key:
+        record = {"trials": key, "train_wall_s": 0.0, "invocations": 0}
+    record["train_wall_s"] += wall_s
+    record["invocations"] += 1
+    path.write_text(json.dumps(record, indent=2) + "\n")
+    return record["train_wall_s"], record["invocations"]
 
 
 def best_on_validation(run_dirs: list[Path]) -> Path:
@@ -220,6 +310,7 @@ def main(
     runs = Path(args.runs).resolve()
     runs.mkdir(parents=True, exist_ok=True)
 
+    invocation = f"{time.time_ns()}-{os.getpid()}"  # this command's trials, not a past one's
     trials = [
         {
             "name": name,
@@ -229,6 +320,7 @@ def main(
             "extra": shlex.split(args.train_args) + warm_start_args(runs, name, seed, point),
             "after": warm_start_source(name),
             "source_checkpoint": str(source_checkpoint(runs, name, seed, point) or ""),
+            "invocation": invocation,
         }
         for name in args.policies
         for seed in args.seeds
@@ -265,31 +357,28 @@ def main(
             log_to_driver=False,
         )
     start = time.perf_counter()
-    # Two waves: a warm-started recipe (pushing-event-dr) starts from its source run's final
-    # checkpoint, so every source run ends before any warm start begins.
-    waves = [[t for t in trials if t["after"] is None], [t for t in trials if t["after"]]]
-    failed = []
-    for index, wave in enumerate(w for w in waves if w):
-        tuner = tune.Tuner(
-            tune.with_resources(train_trial, {"cpu": 1}),
-            param_space={"trial": tune.grid_search(wave)},
-            tune_config=tune.TuneConfig(max_concurrent_trials=args.max_concurrent),
-            run_config=tune.RunConfig(
-                name=f"reproduce-{index}", storage_path=str(runs / "ray"), verbose=1
-            ),
-        )
-        failed += [r for r in tuner.fit() if r.error is not None]
-        if failed:
-            break
+    tuner = tune.Tuner(
+        tune.with_resources(train_trial, {"cpu": 1}),
+        param_space={"trial": tune.grid_search(schedule(trials))},
+        tune_config=tune.TuneConfig(max_concurrent_trials=args.max_concurrent),
+        run_config=tune.RunConfig(name="reproduce", storage_path=str(runs / "ray"), verbose=1),
+    )
+    failed = [r for r in tuner.fit() if r.error is not None]
     train_wall_s = time.perf_counter() - start
     ray.shutdown()
     for result in failed:
         print(f"reproduce: trial failed: {result.error}", file=sys.stderr)
-    record: dict[str, Any] = {"train_wall_s": round(train_wall_s, 1), "trials": len(trials)}
+    total_wall_s, invocations = add_wall_time(runs, trials, train_wall_s)
+    record: dict[str, Any] = {
+        "train_wall_s": round(total_wall_s, 1),
+        "invocations": invocations,
+        "trials": len(trials),
+    }
     if not args.no_ship and not failed:
         ship_all(args, trials, runs, record, root)
     print(
         f"reproduce: {len(trials)} trainings in {train_wall_s / 60:.1f} min"
+        + (f" ({total_wall_s / 60:.1f} min over {invocations} runs)" if invocations > 1 else "")
         + (f", {len(failed)} failed" if failed else "")
     )
     return 1 if failed else 0

@@ -117,7 +117,12 @@ def reproduce_line(policies: Path) -> list[str]:
         how = (
             f"{record['trials']} trainings ({names}; seeds {seeds}) by `python scripts/reproduce.py` "
             f"(Ray Tune, two at a time on this 2-core machine) in "
-            f"{record['train_wall_s'] / 60:.1f} min"
+            f"{record['train_wall_s'] / 60:.1f} min of training"
+            + (
+                f" (over {record['invocations']} runs of the command: it resumes its trials)"
+                if record.get("invocations", 1) > 1
+                else ""
+            )
         )
     others = sorted(
         d.name
