@@ -375,6 +375,21 @@ def test_learning_curve_pngs(tiny_runs, tmp_path):
         assert_png(path, min_bytes=20_000)
 
 
+def test_the_band_covers_what_every_seed_ran_and_longer_seeds_go_on_alone():
+    """A seed stopped at its success target (here at x = 2) does not leave the mean to the
+    others: the band ends where the shortest run ends, and the rest is each longer run's own."""
+    import numpy as np
+
+    stopped = (np.array([0.0, 1.0, 2.0]), np.array([0.0, 0.5, 1.0]))
+    longer = (np.array([0.0, 1.0, 2.0, 3.0, 4.0]), np.array([0.0, 0.0, 0.0, 0.2, 1.0]))
+    grid, mean, low, high = plots._band([stopped, longer])
+    assert grid.tolist() == [0.0, 1.0, 2.0]
+    assert mean.tolist() == [0.0, 0.25, 0.5] and low.tolist() == [0.0, 0.0, 0.0]
+    assert high.tolist() == [0.0, 0.5, 1.0]
+    (tail_x, tail_y), *rest = plots._beyond([stopped, longer])
+    assert not rest and tail_x.tolist() == [2.0, 3.0, 4.0] and tail_y.tolist() == [0.0, 0.2, 1.0]
+
+
 def test_learning_curves_cli(tiny_runs, tmp_path, capsys):
     event = f"{tiny_runs['transport-event-s0']},{tiny_runs['transport-event-s1']}"
     code = plots.main(
@@ -485,6 +500,29 @@ def test_resumed_run_equals_uninterrupted_run(tmp_path):
     log_resumed = read_rows(tmp_path / "resumed" / "log.csv")
     assert len(log_straight) == 4
     assert comparable(log_resumed) == comparable(log_straight)
+
+
+def test_a_run_stopped_at_its_success_target_stays_stopped_when_resumed(tmp_path):
+    """``--stop-at-success`` ends the run at the first evaluation that reaches it (here every
+    episode succeeds: a 100 m success radius), and a resume of that run trains no further
+    (reproduce resumes every finished trial)."""
+    config = tiny_config(
+        total_episodes=40,
+        eval_every_episodes=4,
+        stop_at_success=0.5,
+        task_overrides={**TINY, "success_radius_m": 100.0},
+    )
+    Trainer(config, tmp_path / "run").train(progress=False)
+    rows = read_rows(tmp_path / "run" / "log.csv")
+    assert [r["episodes"] for r in rows] == ["4"] and float(rows[0]["eval_success"]) == 1.0
+    resumed = Trainer(config, tmp_path / "run")
+    resumed.load_checkpoint(tmp_path / "run" / "checkpoint.pt")
+    assert resumed.stopped_at_success and resumed.episodes == 4
+    resumed.train(progress=False)
+    assert len(read_rows(tmp_path / "run" / "log.csv")) == 1 and resumed.episodes == 4
+    # Without the target, the same run goes on to its episode budget.
+    Trainer(dataclasses.replace(config, stop_at_success=0.0), tmp_path / "on").train(progress=False)
+    assert len(read_rows(tmp_path / "on" / "log.csv")) == 10
 
 
 def test_checkpoint_without_replay_buffer_is_refused(tmp_path):

@@ -129,9 +129,14 @@ def _smooth(y: np.ndarray, window: int) -> np.ndarray:
 def _band(
     curves: list[tuple[np.ndarray, np.ndarray]],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Mean, min and max over runs on the union of their x values (each run interpolated
-    inside its own x range only)."""
+    """Mean, min and max over runs on their x values where every run has data (each run
+    interpolated inside its own range). A run that ended early (``--stop-at-success``) would
+    otherwise leave the mean to the slower seeds alone; past the common range the caller
+    draws the longer runs one by one (``_beyond``)."""
+    start = max(float(x[0]) for x, _ in curves)
+    end = min(float(x[-1]) for x, _ in curves)
     grid = np.unique(np.concatenate([x for x, _ in curves]))
+    grid = grid[(grid >= start) & (grid <= end)]
     stack = np.full((len(curves), len(grid)), np.nan)
     for row, (x, y) in enumerate(curves):
         inside = (grid >= x[0]) & (grid <= x[-1])
@@ -139,6 +144,12 @@ def _band(
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns cannot occur
         return grid, np.nanmean(stack, 0), np.nanmin(stack, 0), np.nanmax(stack, 0)
+
+
+def _beyond(curves: list[tuple[np.ndarray, np.ndarray]]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The parts of the runs past the range every run covers (from its end on)."""
+    end = min(float(x[-1]) for x, _ in curves)
+    return [(x[x >= end], y[x >= end]) for x, y in curves if float(x[-1]) > end]
 
 
 def plot_learning_curves(
@@ -151,7 +162,8 @@ def plot_learning_curves(
 ) -> list[Path]:
     """One PNG per metric, ``<out_prefix>-<metric>.png``: for each label (e.g. ``event``), the
     mean over its runs (seeds) with a min-max band of the smoothed training curve, and of the
-    periodic evaluations (dashed). ``smooth_episodes``: width of the moving average in
+    periodic evaluations (dashed), over the episodes every run covers; runs that go on past the
+    shortest one (which stopped at its success target) are drawn on from there one by one. ``smooth_episodes``: width of the moving average in
     episodes (default 2% of the longest run). ``comm_scale``: ``symlog`` (linear below 1, so C
     = 0 shows), ``log`` or ``linear``. The success plot is skipped when nothing logged it.
     Returns the written paths."""
@@ -207,6 +219,9 @@ def plot_learning_curves(
                 ax.plot(grid, mean, color=color, lw=1.6, label=f"{label}: train ({runs_text})")
                 if seeds > 1:
                     ax.fill_between(grid, low, high, color=color, alpha=0.2, lw=0)
+                for number, (x, y) in enumerate(_beyond(train)):
+                    more = {"label": f"{label}: a seed still training"} if number == 0 else {}
+                    ax.plot(x, y, color=color, lw=0.8, alpha=0.7, **more)
             if evals:
                 grid, mean, low, high = _band(evals)
                 ax.plot(
@@ -221,6 +236,8 @@ def plot_learning_curves(
                 )
                 if seeds > 1:
                     ax.fill_between(grid, low, high, color=color, alpha=0.12, lw=0)
+                for x, y in _beyond(evals):
+                    ax.plot(x, y, color=color, lw=0.6, ls="--", marker="o", ms=2, alpha=0.7)
         ax.set_xlabel("training episodes")
         ax.set_ylabel(METRICS[metric])
         if metric == "comm_cost":

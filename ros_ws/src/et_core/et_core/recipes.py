@@ -88,8 +88,18 @@ _EVENT_DR_WARM_START = [
 # 0.01: in our simulator a field is worth less than the transport it buys there (session 8).
 # lambda is eq. (5)'s price, which the paper set "by trial and error"; at 0.06 (0.03 was less
 # steady on validation) the learned gate keeps a handful of requests per episode (C about 6)
-# at the same success and E (docs/experiments.md, session 10). Needs runs/pushing-high-s<seed>/
-# first: about 20 + 28 minutes of one core.
+# at the same success and E (docs/experiments.md, session 10). lambda rises from 0 over the
+# first 9,600 episodes (``--penalty-warmup-episodes``): the team first polishes its pushing with
+# every field free, then learns what a field costs; from the stopped high source it reaches
+# validation 0.98 at C <= 130 in 6-? min (session 11). Needs runs/pushing-high-s<seed>/ first:
+# about 8 + 21 minutes of one core.
+# Pushing, full communication: the fast recipe, ended at its first validation success >= 0.98
+# (``--stop-at-success``; validation seeds, never the evaluation ones). The curve up to there is
+# the full run's (training is deterministic), so the stop only drops the minutes after it:
+# 7.6 / 8.8 / 17.2 min instead of 19-45 for seeds 0 / 1 / 2, and the event run starts from it
+# just as well (session 11; docs/experiments.md).
+_HIGH_STOP = ["--stop-at-success", "0.98"]
+
 EVENT_PENALTY_LAMBDA = 0.06
 """eq. (5)'s lambda of the pushing-event recipe (the task YAML keeps the paper's 0.01)."""
 _EVENT_WARM_START = [
@@ -99,12 +109,13 @@ _EVENT_WARM_START = [
     "--init-from", "runs/pushing-high-s{seed}/checkpoint.pt",
     "--select-by", "return",
     "--task-overrides", json.dumps({"comm.penalty_lambda": EVENT_PENALTY_LAMBDA}),
+    "--penalty-warmup-episodes", "9600",
 ]  # fmt: skip
 RECIPES: dict[str, list[str]] = {
     f"{task}-{mode}": ["--task", task, "--comm-mode", mode, *flags]
     for task, modes, flags in (
         ("transport", ("event", "high"), _TRANSPORT),
-        ("pushing", ("high",), _PUSHING),
+        ("pushing", ("high",), [*_PUSHING, *_HIGH_STOP]),
         ("pushing", ("low", "none"), _PUSHING_FIXED),
     )
     for mode in modes

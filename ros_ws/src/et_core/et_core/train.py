@@ -175,6 +175,8 @@ class Trainer:
         self.env_steps = 0
         self.wall_s = 0.0
         self.last_eval: EvalResult | None = None
+        self.stopped_at_success = False
+        """``stop_at_success`` was reached: the run is over (a resumed run trains no further)."""
         self.best_score: tuple[float, float] | None = None
         self.losses: dict[str, float] = {"critic_loss": float("nan"), "actor_loss": float("nan")}
 
@@ -295,6 +297,7 @@ class Trainer:
                 "env_steps": self.env_steps,
                 "wall_s": self.wall_s,
                 "best_score": self.best_score,
+                "stopped_at_success": self.stopped_at_success,
                 "noise_generator": self.noise_generator.get_state(),
                 "sample_generator": self.sample_generator.get_state(),
                 "update_generator": self.update_generator.get_state(),
@@ -356,6 +359,7 @@ class Trainer:
         self.episodes, self.env_steps = state["episodes"], state["env_steps"]
         self.wall_s = state["wall_s"]
         self.best_score = state.get("best_score")
+        self.stopped_at_success = state.get("stopped_at_success", False)
         self.noise_generator.set_state(state["noise_generator"])
         self.sample_generator.set_state(state["sample_generator"])
         torch.set_rng_state(state["torch_rng"])
@@ -417,7 +421,7 @@ class Trainer:
             dynamic_ncols=True,
         )
         try:
-            while self.episodes < cfg.total_episodes:
+            while self.episodes < cfg.total_episodes and not self.stopped_at_success:
                 if cfg.max_wall_s and self.wall_s >= cfg.max_wall_s:
                     break
                 start = time.perf_counter()
@@ -467,12 +471,11 @@ class Trainer:
                     C=f"{metrics['train_comm_cost']:.0f}",
                     eval=f"{self.last_eval.success_rate:.2f}" if self.last_eval else "-",
                 )
-                if (
+                self.stopped_at_success = bool(
                     cfg.stop_at_success
                     and self.last_eval
                     and self.last_eval.success_rate >= cfg.stop_at_success
-                ):
-                    break
+                )
         finally:
             bar.close()
             log_file.close()
