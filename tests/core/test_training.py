@@ -101,6 +101,23 @@ def tiny_runs(tmp_path_factory) -> dict[str, Path]:
     return {name: root / name for name in specs}
 
 
+def test_shipping_another_seed_replaces_the_seed_logs(tiny_runs, tmp_path):
+    """Shipped again with another seed as the best, a policy keeps no log of the earlier
+    shipment's seeds: log.csv is the shipped seed's, log-s<seed>.csv the others'."""
+    from et_core.ship import ship
+
+    target = tmp_path / "policies" / "transport-event"
+    zero, one = tiny_runs["transport-event-s0"], tiny_runs["transport-event-s1"]
+    ship(zero, target, episodes=4, seed_runs=[one])
+    assert sorted(p.name for p in target.glob("log*.csv")) == ["log-s1.csv", "log.csv"]
+    _, seeds = ship(one, target, episodes=4, seed_runs=[zero])
+    assert sorted(p.name for p in target.glob("log*.csv")) == ["log-s0.csv", "log.csv"]
+    assert (target / "log.csv").read_bytes() == (one / "log.csv").read_bytes()
+    assert [row["seed"] for row in seeds] == [1, 0]
+    ship(zero, target, episodes=4)  # one seed: no seeds.json left from before
+    assert not (target / "seeds.json").exists() and not list(target.glob("log-s*.csv"))
+
+
 # ---- the CLI ---------------------------------------------------------------------------------
 def test_train_cli_end_to_end(tmp_path):
     out = tmp_path / "run"

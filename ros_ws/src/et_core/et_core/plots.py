@@ -258,7 +258,8 @@ def plot_learning_curves(
         fig.supxlabel(
             f"train: with exploration noise, moving average over {smooth_episodes:.0f} episodes;"
             " evaluation: deterministic policy on seeded episodes\n"
-            "lines: mean over seeds; shaded bands: min-max over seeds",
+            "lines: mean over seeds, shaded bands: min-max over seeds, where every seed ran;"
+            " thin lines: the seeds still training after the shortest run ended",
             fontsize=7,
             color="0.35",
         )

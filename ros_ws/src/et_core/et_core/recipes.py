@@ -91,7 +91,7 @@ _EVENT_DR_WARM_START = [
 # at the same success and E (docs/experiments.md, session 10). lambda rises from 0 over the
 # first 9,600 episodes (``--penalty-warmup-episodes``): the team first polishes its pushing with
 # every field free, then learns what a field costs; from the stopped high source it reaches
-# validation 0.98 at C <= 130 in 6-? min (session 11). Needs runs/pushing-high-s<seed>/ first:
+# validation 0.98 at C <= 130 in 4.4-6.1 min (session 11). Needs runs/pushing-high-s<seed>/ first:
 # about 8 + 21 minutes of one core.
 # Pushing, full communication: the fast recipe, ended at its first validation success >= 0.98
 # (``--stop-at-success``; validation seeds, never the evaluation ones). The curve up to there is

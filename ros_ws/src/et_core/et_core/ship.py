@@ -76,6 +76,9 @@ def ship(
     source = policy_source(run, final)
     shipped_from = None
     if source.resolve() != target.resolve():  # else: re-evaluate a shipped policy in place
+        # The seeds' logs and rows of an earlier shipment: another seed may be the best now.
+        for stale in [*target.glob("log-s*.csv"), target / "seeds.json"]:
+            stale.unlink(missing_ok=True)
         for name in ("actor.pt", "policy.json"):
             shutil.copy2(source / name, target / name)
         shutil.copy2(run / "log.csv", target / "log.csv")

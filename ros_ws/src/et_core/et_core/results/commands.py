@@ -97,7 +97,15 @@ def reproduce_line(policies: Path) -> list[str]:
     """The wall time of the last ``scripts/reproduce.py`` run, if it recorded one."""
     path = policies / "reproduce.json"
     if not path.exists():
-        return []
+        return [
+            (
+                "Every policy was trained by its recipe (`python -m et_core.train --recipe "
+                "<name> --seed <s>`, two at a time) and shipped with `scripts/ship_policy.py`. "
+                "`python scripts/reproduce.py` trains, ships and evaluates them all in one "
+                "command (Ray Tune); no run of it has shipped the current set, so it has no "
+                "wall time here yet."
+            )
+        ]
     record = json.loads(path.read_text())
     names = ", ".join(f"`{n}`" for n in record.get("policies", []))
     seeds = " ".join(str(s) for s in record.get("seeds", []))

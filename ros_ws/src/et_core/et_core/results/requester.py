@@ -56,6 +56,8 @@ def cost_by_requester(shipped: Shipped, config: TaskConfig, episodes: int = 200)
         ]
         for i in range(n)
     ]
+    # The price the policy was trained at (a recipe may override the YAML's, eq. 5).
+    trained_lambda = shipped.metadata["task_config"]["comm"]["penalty_lambda"]
     return [
         (
             f"Who pays it (`{shipped.name}`, {episodes} evaluation episodes, fields received "
@@ -78,12 +80,14 @@ def cost_by_requester(shipped: Shipped, config: TaskConfig, episodes: int = 200)
                 (
                     f"The failed robot pays {after[failed] / max(after.sum(), 1e-9):.0%} of the "
                     "fields received after its actuator stops, though its requests no longer "
-                    "change the outcome: the penalty (lambda = 0.01 per requested agent or "
-                    "field) has not taught it to stop within our training budget."
+                    f"change the outcome: the penalty (lambda = {trained_lambda:g} "
+                    "per requested agent or field) has not taught it to stop within our "
+                    "training budget."
                 ),
                 "",
             ]
-            if failed is not None and after[failed] > 0.5 * after.sum()
+            # Only where there is something to pay: a share of a fraction of a field is noise.
+            if failed is not None and after.sum() >= 1.0 and after[failed] > 0.5 * after.sum()
             else []
         ),
         (
