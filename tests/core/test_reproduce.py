@@ -135,3 +135,40 @@ def test_schedule_starts_sources_first_and_longest_budgets_first():
         ("transport-high", 0),
     ]  # fmt: skip
     assert expected_wall_s("pushing-none") > expected_wall_s("transport-high") > 0
+
+
+def test_a_killed_reproduction_keeps_its_training_time(tmp_path):
+    """The training time of a trial set is written while it trains, so a run of the command
+    that is killed (SIGKILL, as at a session's end) keeps it up to the last write, and the next
+    run on the same trials adds to it; another trial set starts from zero."""
+    import signal
+
+    from et_core.reproduce import PROGRESS_FILE, TrainingClock
+
+    script = (
+        "import sys, time\n"
+        "from pathlib import Path\n"
+        "from et_core.reproduce import TrainingClock\n"
+        "with TrainingClock(Path(sys.argv[1]), [{'out': 'a'}, {'out': 'b'}], every_s=0.1):\n"
+        "    print('training', flush=True)\n"
+        "    time.sleep(60)\n"
+    )
+    process = subprocess.Popen(
+        [sys.executable, "-c", script, str(tmp_path)], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert process.stdout.readline() == "training\n"
+        time.sleep(1.5)
+    finally:
+        process.send_signal(signal.SIGKILL)
+        process.wait(timeout=10)
+    killed = json.loads((tmp_path / PROGRESS_FILE).read_text())
+    assert killed["invocations"] == 1 and 1.0 <= killed["train_wall_s"] <= 5.0
+    with TrainingClock(tmp_path, [{"out": "b"}, {"out": "a"}]) as clock:
+        time.sleep(0.2)
+    again = json.loads((tmp_path / PROGRESS_FILE).read_text())
+    assert again["invocations"] == clock.invocations == 2
+    assert again["train_wall_s"] == round(clock.total_s, 1) >= killed["train_wall_s"] + 0.2
+    with TrainingClock(tmp_path, [{"out": "c"}]) as other:
+        pass
+    assert other.invocations == 1 and other.total_s < 1.0

@@ -34,9 +34,10 @@ import os
 import shlex
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 from et_core.recipes import RECIPES, warm_start_source
 
@@ -183,23 +184,72 @@ def train_trial(param: dict[str, Any]) -> None:
 
 
 PROGRESS_FILE = "reproduce-progress.json"
-"""In ``--runs``: the trial set of the last reproduction and the training wall time its
-invocations have spent on it so far."""
+"""In ``--runs``: the trial set of the last reproduction, how often the command ran on it and
+the training wall time those runs have spent on it so far (``TrainingClock``)."""
 
 
-def add_wall_time(runs: Path, trials: list[dict[str, Any]], wall_s: float) -> tuple[float, int]:
-    """Add this invocation's ``wall_s`` to the training time of its trial set: a reproduction
-    stopped (a session's end) and run again resumes its trials, so its wall time is the sum
-    over its invocations. A different trial set starts from zero. (total s, invocations)."""
-    path = runs / PROGRESS_FILE
-    key = sorted(t["out"] for t in trials)
-    record = json.loads(path.read_text()) if path.exists() else {}
-    if record.get("trials") != key:
-        record = {"trials": key, "train_wall_s": 0.0, "invocations": 0}
-    record["train_wall_s"] += wall_s
-    record["invocations"] += 1
-    path.write_text(json.dumps(record, indent=2) + "\n")
-    return record["train_wall_s"], record["invocations"]
+class TrainingClock:
+    """The training wall time of a trial set over every run of the command, kept in
+    ``runs/PROGRESS_FILE``: a reproduction stopped (a session's end) and run again resumes its
+    trials, so its wall time is the sum over its runs. The file is written when a run starts,
+    every ``every_s`` while it trains (a thread), and when it ends, so a run that is killed
+    keeps the time it spent up to the last write. A different trial set starts from zero.
+
+        with TrainingClock(runs, trials) as clock:
+            ...  # train
+        clock.elapsed_s, clock.total_s, clock.invocations
+    """
+
+    def __init__(self, runs: Path, trials: list[dict[str, Any]], every_s: float = 30.0) -> None:
+        self.path = runs / PROGRESS_FILE
+        key = sorted(t["out"] for t in trials)
+        record = json.loads(self.path.read_text()) if self.path.exists() else {}
+        if record.get("trials") != key:
+            record = {"trials": key, "train_wall_s": 0.0, "invocations": 0}
+        record["invocations"] += 1
+        self.record = record
+        self.before_s = float(record["train_wall_s"])
+        self.every_s = every_s
+        self.start = time.perf_counter()
+        self.end: float | None = None
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._tick, daemon=True)
+
+    @property
+    def elapsed_s(self) -> float:
+        """This run's training time so far [s]."""
+        return (self.end if self.end is not None else time.perf_counter()) - self.start
+
+    @property
+    def total_s(self) -> float:
+        """The trial set's training time over all runs of the command [s]."""
+        return self.before_s + self.elapsed_s
+
+    @property
+    def invocations(self) -> int:
+        return int(self.record["invocations"])
+
+    def write(self) -> None:
+        self.record["train_wall_s"] = round(self.total_s, 1)
+        tmp = self.path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(self.record, indent=2) + "\n")
+        tmp.replace(self.path)  # a kill mid-write leaves the previous total
+
+    def _tick(self) -> None:
+        while not self._stop.wait(self.every_s):
+            self.write()
+
+    def __enter__(self) -> Self:
+        self.start = time.perf_counter()
+        self.write()
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+        self.end = time.perf_counter()
+        self.write()
 
 
 def best_on_validation(run_dirs: list[Path]) -> Path:
@@ -318,7 +368,9 @@ def main(
             "point": point,
             "out": str(trial_dir(runs, name, seed, point)),
             "extra": shlex.split(args.train_args) + warm_start_args(runs, name, seed, point),
-            "after": warm_start_source(name),
+            # The source run this trial waits for: only one trained by this command (a
+            # source outside --policies is already trained: its checkpoint is checked below).
+            "after": warm_start_source(name) if warm_start_source(name) in args.policies else None,
             "source_checkpoint": str(source_checkpoint(runs, name, seed, point) or ""),
             "invocation": invocation,
         }
@@ -327,7 +379,7 @@ def main(
         for point in points
     ]
     for trial in trials:
-        source, checkpoint = trial["after"], trial["source_checkpoint"]
+        source, checkpoint = warm_start_source(trial["name"]), trial["source_checkpoint"]
         if source and source not in args.policies and not Path(checkpoint).exists():
             print(
                 f"reproduce: {trial['name']} starts from {source}'s run of seed "
@@ -356,19 +408,20 @@ def main(
             configure_logging=False,
             log_to_driver=False,
         )
-    start = time.perf_counter()
-    tuner = tune.Tuner(
-        tune.with_resources(train_trial, {"cpu": 1}),
-        param_space={"trial": tune.grid_search(schedule(trials))},
-        tune_config=tune.TuneConfig(max_concurrent_trials=args.max_concurrent),
-        run_config=tune.RunConfig(name="reproduce", storage_path=str(runs / "ray"), verbose=1),
-    )
-    failed = [r for r in tuner.fit() if r.error is not None]
-    train_wall_s = time.perf_counter() - start
+    clock = TrainingClock(runs, trials)
+    with clock:
+        tuner = tune.Tuner(
+            tune.with_resources(train_trial, {"cpu": 1}),
+            param_space={"trial": tune.grid_search(schedule(trials))},
+            tune_config=tune.TuneConfig(max_concurrent_trials=args.max_concurrent),
+            run_config=tune.RunConfig(name="reproduce", storage_path=str(runs / "ray"), verbose=1),
+        )
+        failed = [r for r in tuner.fit() if r.error is not None]
+    train_wall_s = clock.elapsed_s
     ray.shutdown()
     for result in failed:
         print(f"reproduce: trial failed: {result.error}", file=sys.stderr)
-    total_wall_s, invocations = add_wall_time(runs, trials, train_wall_s)
+    total_wall_s, invocations = clock.total_s, clock.invocations
     record: dict[str, Any] = {
         "train_wall_s": round(total_wall_s, 1),
         "invocations": invocations,

@@ -42,8 +42,13 @@ __all__ = [
 ]
 
 
-def preflight(graph: Graph, rig: RigConfig, seconds: float = 2.0) -> list[str]:
-    """Problems that forbid starting (empty: go)."""
+def preflight(
+    graph: Graph, rig: RigConfig, seconds: float = 2.0, discovery_s: float = 5.0
+) -> list[str]:
+    """Problems that forbid starting (empty: go). Each pose topic's rate is measured over
+    ``seconds`` once every topic has delivered a first pose (or ``discovery_s`` has passed):
+    DDS discovery of a new subscription takes a second or more on a loaded machine, and those
+    seconds are not the mocap's rate."""
     from et_core.policy import PolicyError, load_policy
     from geometry_msgs.msg import PoseStamped
     from rclpy.qos import qos_profile_sensor_data
@@ -77,6 +82,10 @@ def preflight(graph: Graph, rig: RigConfig, seconds: float = 2.0) -> list[str]:
         )
         for t in topics
     ]
+    deadline = time.monotonic() + discovery_s
+    while not all(counts[t] or bad[t] for t in topics) and time.monotonic() < deadline:
+        graph.spin_for(0.05)
+    counts.update(dict.fromkeys(topics, 0))  # the rate counts from here
     graph.spin_for(seconds)
     for sub in subs:
         graph.node.destroy_subscription(sub)
