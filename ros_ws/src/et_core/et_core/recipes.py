@@ -100,6 +100,12 @@ _EVENT_DR_WARM_START = [
 # just as well (session 11; docs/experiments.md).
 _HIGH_STOP = ["--stop-at-success", "0.98"]
 
+# Pushing, fixed schedules low and none: ended at their first validation success >= 0.98 as
+# pushing-high is. The shipped session-10 runs (30 minutes each) first validated >= 0.98 at
+# 20 / 12 / 10 min (low, seeds 0 / 1 / 2) and 15 / 16 / 16 min (none), and every one of those
+# checkpoints is a prefix of the shipped run (session 12; docs/experiments.md).
+_FIXED_STOP = _HIGH_STOP
+
 EVENT_PENALTY_LAMBDA = 0.06
 """eq. (5)'s lambda of the pushing-event recipe (the task YAML keeps the paper's 0.01)."""
 _EVENT_WARM_START = [
@@ -116,7 +122,7 @@ RECIPES: dict[str, list[str]] = {
     for task, modes, flags in (
         ("transport", ("event", "high"), _TRANSPORT),
         ("pushing", ("high",), [*_PUSHING, *_HIGH_STOP]),
-        ("pushing", ("low", "none"), _PUSHING_FIXED),
+        ("pushing", ("low", "none"), [*_PUSHING_FIXED, *_FIXED_STOP]),
     )
     for mode in modes
 } | {
