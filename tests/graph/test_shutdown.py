@@ -1,13 +1,16 @@
 """The shared node main() (et_ros.main.run_nodes): a signal that lands inside rclpy's C++ take
 of a message surfaces as pybind11's RuntimeError; that is a clean stop (rc 0, the exit hook
-run), while the same RuntimeError without a signal is a fault (rc 1, traceback)."""
+run), while the same RuntimeError without a signal is a fault (rc 1, traceback). A teardown that hangs
+is ended by its watchdog."""
 
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import textwrap
+import time
 
 NODE = textwrap.dedent(
     """
@@ -60,3 +63,84 @@ def test_the_same_error_without_a_signal_is_a_fault():
     assert done.returncode == 1
     assert "Unable to convert call argument" in done.stderr
     assert "exit hook ran" in done.stdout
+
+
+# A teardown that hangs: the watchdog ends it, naming the phase, with every thread's stack, and
+# the exit code says whether the node's work (its exit hooks) was done.
+HANGING = textwrap.dedent(
+    """
+    import sys, time
+    import rclpy
+    from rclpy.node import Node
+    from et_ros.main import run_nodes
+
+    MODE = sys.argv[1]
+
+    class Ready(Node):
+        def __init__(self):
+            super().__init__("teardown_probe")
+            self.create_timer(0.05, self.tick)
+            self.told = False
+
+        def tick(self):
+            if not self.told:
+                print("spinning", flush=True)
+                self.told = True
+
+    def on_exit(node):
+        print("exit hook started", flush=True)
+        if MODE == "hook":
+            time.sleep(60)
+
+    if MODE == "middleware":
+        # What a middleware that never finishes its shutdown looks like from Python.
+        rclpy.try_shutdown = lambda: time.sleep(60)
+    run_nodes("probe", lambda: [Ready()], on_exit=on_exit, teardown_s=1.0)
+    """
+)
+
+
+def _start_hanging(mode: str) -> subprocess.Popen:
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="118")
+    proc = subprocess.Popen(
+        [sys.executable, "-c", HANGING, mode],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert proc.stdout.readline().strip() == "spinning"
+    return proc
+
+
+def _stop(proc: subprocess.Popen, *signals: int) -> tuple[int, str, float]:
+    started = time.monotonic()
+    for sig in signals:
+        proc.send_signal(sig)
+        time.sleep(0.3)
+    try:
+        _, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise
+    return proc.returncode, err, time.monotonic() - started
+
+
+def test_a_hanging_exit_hook_is_ended_by_the_watchdog_with_exit_1_and_stacks():
+    code, err, took_s = _stop(_start_hanging("hook"), signal.SIGINT)
+    assert code == 1, err
+    assert "probe: the teardown is still running the exit hooks after 1 s" in err
+    assert "in on_exit" in err  # faulthandler's stack of the main thread
+    assert took_s < 20  # 1 s budget, not the hook's 60 s
+
+
+def test_a_middleware_that_never_shuts_down_exits_0_once_the_work_is_done():
+    code, err, _ = _stop(_start_hanging("middleware"), signal.SIGINT)
+    assert code == 0, err
+    assert "still shutting down the middleware after 1 s; exiting with 0" in err
+
+
+def test_a_second_signal_during_the_teardown_ends_it_at_once():
+    code, err, _ = _stop(_start_hanging("hook"), signal.SIGINT, signal.SIGTERM)
+    assert code == 1, err
+    assert "a second signal (SIGTERM) while running the exit hooks" in err
