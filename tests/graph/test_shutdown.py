@@ -144,3 +144,19 @@ def test_a_second_signal_during_the_teardown_ends_it_at_once():
     code, err, _ = _stop(_start_hanging("hook"), signal.SIGINT, signal.SIGTERM)
     assert code == 1, err
     assert "a second signal (SIGTERM) while running the exit hooks" in err
+
+
+def test_graph_stop_quotes_the_watchdog_line_of_a_node_log(tmp_path, capsys):
+    from et_graph.graph import Graph
+    from et_ros.main import WATCHDOG_MARK
+
+    graph = Graph.__new__(Graph)  # only its logs matter here
+    line = f"et_sim: the teardown is still destroying the nodes after 8 s; exiting with 0 {WATCHDOG_MARK}"
+    (tmp_path / "sim.log").write_text(
+        f"episode 3 done\n{line}\nThread 0x1 (most recent call first):\n"
+    )
+    (tmp_path / "server.log").write_text("a clean exit\n")
+    graph.logs = {"sim": tmp_path / "sim.log", "server": tmp_path / "server.log"}
+    graph._quote_watchdogs()
+    quoted = capsys.readouterr().err.splitlines()
+    assert quoted == [f"run_graph: sim: {line} in {tmp_path / 'sim.log'}"]

@@ -14,6 +14,7 @@
   <exec_depend>et_sim</exec_depend>
   <exec_depend>et_server</exec_depend>
   <exec_depend>et_agent</exec_depend>
+  <exec_depend>et_ros</exec_depend>
   <!-- robot mode (et_graph.robots, et_graph.rig) and replay (et_graph.replay) -->
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>

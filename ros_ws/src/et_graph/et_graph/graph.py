@@ -35,6 +35,7 @@ from et_core.names import (
     absolute,
     in_namespace,
 )
+from et_ros.main import WATCHDOG_MARK
 from et_sim.defaults import SIM_DEFAULTS
 
 from et_graph.bringup import (  # noqa: F401 - REQUEST_BUDGET_S re-exported (replay)
@@ -602,10 +603,21 @@ class Graph:
                     f"run_graph: escalated to {signal.Signals(sig).name} for {names}",
                     file=sys.stderr,
                 )
+        self._quote_watchdogs()
         # The ports of nodes that died by SIGKILL stay in /dev/shm; the next graph of this
         # domain must not open them (et_graph.domains).
         remove_stale_ports(self.domain_id)
         return {name: proc.returncode for name, proc in self.processes.items()}
+
+    def _quote_watchdogs(self) -> None:
+        """Quote every node's teardown-watchdog line (et_ros.main.TeardownWatchdog): where its
+        teardown hung, with the stacks left in its log."""
+        for name, log in self.logs.items():
+            if not log.exists():
+                continue
+            for line in log.read_text(errors="replace").splitlines():
+                if line.endswith(WATCHDOG_MARK):
+                    print(f"run_graph: {name}: {line} in {log}", file=sys.stderr)
 
 
 def read_recording(path: str | Path) -> dict:

@@ -37,6 +37,10 @@ LAST_RESORT_S = 2.0
 exits 1 in case the watchdog thread cannot run because a C call holds the GIL [s]."""
 
 
+WATCHDOG_MARK = "(stacks below)"
+"""Ends the one line the watchdog writes before the stacks (``et_graph.Graph.stop`` quotes it)."""
+
+
 class TeardownWatchdog:
     """Where the teardown after a signal is, and the timer that ends it if it gets stuck.
 
