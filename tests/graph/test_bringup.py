@@ -110,3 +110,21 @@ def test_the_launch_file_builds():  # pragma: no cover - needs an apt ROS instal
     spec.loader.exec_module(module)
     description = module.generate_launch_description()
     assert len(description.entities) == 6
+
+
+@pytest.mark.parametrize(
+    ("mode", "reliability", "timeout_s"),
+    [
+        ("lockstep", "reliable", 2.5),
+        ("lockstep", "best_effort", None),
+        ("realtime", "reliable", None),
+    ],
+)
+def test_a_lockstep_server_with_lossless_poses_waits_for_them(mode, reliability, timeout_s):
+    """Reliable poses in lockstep cannot be lost: the server waits for them (half the
+    simulator's wait for the agents), not the 0.5 s meant for best-effort samples."""
+    options = GraphOptions(
+        policy="p", mode=mode, pose_reliability=reliability, lockstep_timeout_s=5.0
+    )
+    (server,) = [s for s in bringup.node_specs(options, 3) if s.executable == "server_node"]
+    assert server.parameters.get("snapshot_timeout_s") == timeout_s

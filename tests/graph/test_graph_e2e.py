@@ -111,7 +111,6 @@ def test_recording_reads_with_an_independent_reader(graph):
 
 
 def test_killed_agent_stops_its_robot_and_the_rest_go_on(graph):
-    graph.options.lockstep_timeout_s = 2.0
     graph.wait_ready()
     report = graph.run_episode(0, SEED, kill_at=("agent_2", 40))
     codes = graph.stop()
@@ -123,7 +122,15 @@ def test_killed_agent_stops_its_robot_and_the_rest_go_on(graph):
     assert recording["counts"]["/vrpn_mocap/payload/pose"] > 0.5 * 4501
     # The episode ran to its end, and the recorder recorded it all.
     assert recording["tick_steps"] == [(0, k) for k in range(151)]
-    assert recording["counts"]["/et/agent_steps"] < 450
+    # Decisions, not messages: the simulator re-sends the tick it waits on (for agent 2, up to
+    # lockstep_timeout_s) and the living agents publish their decision again each time.
+    from mcap_ros2.reader import read_ros2_messages
+
+    decided: dict[int, set[int]] = {0: set(), 1: set(), 2: set()}
+    for item in read_ros2_messages(graph.options.record, topics=["/et/agent_steps"]):
+        decided[item.ros_msg.agent].add(item.ros_msg.step)
+    assert decided[0] == decided[1] == set(range(150))  # step 150 is the last pose
+    assert decided[2] and max(decided[2]) < 40 + 2  # killed at step 40
 
 
 def test_policy_for_the_wrong_task_is_refused(tiny_transport_policy, tmp_path):

@@ -99,6 +99,12 @@ def node_specs(options, num_agents: int) -> list[NodeSpec]:
             # The episode's ledger survives a restart of this server.
             "state_file": str(Path(o.log_dir).resolve() / f"{name}.state.json"),
         }
+        if o.mode == "lockstep" and o.pose_reliability == "reliable":
+            # Nothing can be lost, so the freeze timeout only guards a stalled simulator: wait
+            # half of what the simulator waits for the agents. (The server's 0.5 s default, for
+            # best-effort samples that may never come, froze steps early with older poses on a
+            # loaded CI machine.)
+            parameters["snapshot_timeout_s"] = o.lockstep_timeout_s / 2
         specs.append(NodeSpec(name, "et_server", "server_node", "et_server", ns, parameters))
     if o.record:
         specs.append(
