@@ -172,3 +172,28 @@ def test_a_killed_reproduction_keeps_its_training_time(tmp_path):
     with TrainingClock(tmp_path, [{"out": "c"}]) as other:
         pass
     assert other.invocations == 1 and other.total_s < 1.0
+
+
+def test_trials_that_did_not_end_well_in_this_invocation_are_unfinished(tmp_path):
+    """What keeps an interrupted reproduction from shipping: a trial is finished only with a
+    done file of this invocation that says it did not fail."""
+    from et_core.reproduce import DONE_FILE, unfinished
+
+    def trial(name: str, record: dict | None) -> dict:
+        out = tmp_path / name
+        out.mkdir()
+        if record is not None:
+            (out / DONE_FILE).write_text(json.dumps(record))
+        return {"out": str(out), "invocation": "now"}
+
+    trials = [
+        trial("done", {"invocation": "now", "failed": False}),
+        trial("interrupted", None),
+        trial("failed", {"invocation": "now", "failed": True}),
+        trial("done-before", {"invocation": "earlier", "failed": False}),
+    ]
+    assert [Path(t["out"]).name for t in unfinished(trials)] == [
+        "interrupted",
+        "failed",
+        "done-before",
+    ]

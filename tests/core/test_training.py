@@ -118,6 +118,27 @@ def test_shipping_another_seed_replaces_the_seed_logs(tiny_runs, tmp_path):
     assert not (target / "seeds.json").exists() and not list(target.glob("log-s*.csv"))
 
 
+def test_a_run_without_a_policy_is_refused_before_the_shipment_changes(tiny_runs, tmp_path, capsys):
+    """An unfinished run among the seeds (an interrupted reproduction once shipped one): one
+    line naming the missing file, exit 2, and the shipped policy's files untouched."""
+    from et_core.ship import main
+
+    policies = tmp_path / "policies"
+    zero, one = tiny_runs["transport-event-s0"], tiny_runs["transport-event-s1"]
+    assert main([str(zero), "transport-event", "--episodes", "4", "--policies-dir",
+                 str(policies), "--seed-runs", str(one)]) == 0  # fmt: skip
+    before = {p.name: p.read_bytes() for p in (policies / "transport-event").iterdir()}
+    capsys.readouterr()
+    unfinished = tmp_path / "runs" / "transport-event-s2"
+    unfinished.mkdir(parents=True)
+    assert main([str(zero), "transport-event", "--episodes", "4", "--policies-dir",
+                 str(policies), "--seed-runs", str(one), str(unfinished)]) == 2  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "transport-event-s2 has no trained policy to ship" in err[0]
+    after = {p.name: p.read_bytes() for p in (policies / "transport-event").iterdir()}
+    assert after == before
+
+
 # ---- the CLI ---------------------------------------------------------------------------------
 def test_train_cli_end_to_end(tmp_path):
     out = tmp_path / "run"

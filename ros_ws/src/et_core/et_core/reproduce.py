@@ -140,6 +140,18 @@ def wait_for_source(config: dict[str, Any], poll_s: float = 5.0) -> None:
         time.sleep(poll_s)
 
 
+def unfinished(trials: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The trials that did not end well in their invocation: no ``DONE_FILE`` of it, or a
+    failed one. (Tune, interrupted by SIGINT, stops its trials and returns without an error.)"""
+    left = []
+    for trial in trials:
+        done = Path(trial["out"]) / DONE_FILE
+        record = json.loads(done.read_text()) if done.exists() else None
+        if record is None or record["invocation"] != trial["invocation"] or record["failed"]:
+            left.append(trial)
+    return left
+
+
 def train_trial(param: dict[str, Any]) -> None:
     """One Ray Tune trial (``param["trial"]``: name, seed, point, out, extra, after,
     source_checkpoint, invocation): wait for the source run if it is warm-started, train a
@@ -421,6 +433,14 @@ def main(
     ray.shutdown()
     for result in failed:
         print(f"reproduce: trial failed: {result.error}", file=sys.stderr)
+    left = unfinished(trials)
+    if left and not failed:
+        print(
+            f"reproduce: {len(left)} of {len(trials)} trainings did not finish (interrupted): "
+            "nothing shipped; the same command resumes them",
+            file=sys.stderr,
+        )
+        return 1
     total_wall_s, invocations = clock.total_s, clock.invocations
     record: dict[str, Any] = {
         "train_wall_s": round(total_wall_s, 1),

@@ -20,6 +20,7 @@ import dataclasses
 import json
 import math
 import shutil
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -72,6 +73,13 @@ def ship(
     """Ship ``run``'s policy to ``target`` (or re-evaluate ``target`` in place), evaluated on
     ``episodes`` episodes; the evaluation and one row per training seed (``run`` first, then
     ``seed_runs``; ``seeds.json`` is written when there are several)."""
+    for seed_run in [run, *(seed_runs or [])]:  # before anything under target changes
+        chosen = policy_source(seed_run, final)
+        missing = [p for p in (chosen / "actor.pt", chosen / "policy.json") if not p.exists()]
+        if chosen.resolve() != target.resolve() and not (seed_run / "log.csv").exists():
+            missing.append(seed_run / "log.csv")
+        if missing:
+            raise ValueError(f"{seed_run} has no trained policy to ship: {missing[0]} is missing")
     target.mkdir(parents=True, exist_ok=True)
     source = policy_source(run, final)
     shipped_from = None
@@ -145,9 +153,13 @@ def main(argv: list[str] | None = None, *, root: Path | None = None) -> int:
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     target = Path(args.policies_dir) / args.name
-    full, seeds = ship(
-        Path(args.run_dir), target, args.episodes, args.final, [Path(r) for r in args.seed_runs]
-    )
+    try:
+        full, seeds = ship(
+            Path(args.run_dir), target, args.episodes, args.final, [Path(r) for r in args.seed_runs]
+        )
+    except ValueError as error:
+        print(f"ship_policy: {error}", file=sys.stderr)
+        return 2
     if len(seeds) > 1:
         for row in seeds:
             print(
