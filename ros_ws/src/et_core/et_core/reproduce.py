@@ -9,7 +9,8 @@ validation shipped, the results page regenerated.
 
 Each trial is ``et_core.train --recipe NAME --seed S`` (plus the search point's flags) in its own
 Ray worker with one CPU, writing ``runs/<name>-s<seed>[-<point>]/``; a trial whose checkpoint
-exists resumes it, so an interrupted reproduction continues where it stopped. All trials run in
+exists resumes it, so an interrupted reproduction continues where it stopped (one interrupted by
+SIGINT ships nothing: every trial must have ended well in this run, ``unfinished``). All trials run in
 one Tune experiment, in an order (``schedule``) where every source run starts before the
 warm-started runs that need it and the longest budgets start first; a warm-started trial waits
 only for its own source run to finish (no barrier between waves). Locally Ray starts
