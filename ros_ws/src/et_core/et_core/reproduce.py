@@ -125,32 +125,32 @@ def schedule(trials: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return sorted(trials, key=key)  # stable: --policies and --seeds order within a key
 
 
+def ended_in(run: Path, invocation: str) -> dict[str, Any] | None:
+    """The ``DONE_FILE`` record of ``run`` if its trial ended in ``invocation``, else None."""
+    done = run / DONE_FILE
+    if not done.exists():
+        return None
+    record = json.loads(done.read_text())
+    return record if record["invocation"] == invocation else None
+
+
 def wait_for_source(config: dict[str, Any], poll_s: float = 5.0) -> None:
     """Block until the source run of a warm-started trial has ended in this invocation; a
     RuntimeError if it failed."""
     if not config["after"]:
         return
-    done = Path(config["source_checkpoint"]).parent / DONE_FILE
-    while True:
-        if done.exists():
-            record = json.loads(done.read_text())
-            if record["invocation"] == config["invocation"]:
-                if record["failed"]:
-                    raise RuntimeError(f"source run {done.parent} failed")
-                return
+    source = Path(config["source_checkpoint"]).parent
+    while (record := ended_in(source, config["invocation"])) is None:
         time.sleep(poll_s)
+    if record["failed"]:
+        raise RuntimeError(f"source run {source} failed")
 
 
 def unfinished(trials: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """The trials that did not end well in their invocation: no ``DONE_FILE`` of it, or a
     failed one. (Tune, interrupted by SIGINT, stops its trials and returns without an error.)"""
-    left = []
-    for trial in trials:
-        done = Path(trial["out"]) / DONE_FILE
-        record = json.loads(done.read_text()) if done.exists() else None
-        if record is None or record["invocation"] != trial["invocation"] or record["failed"]:
-            left.append(trial)
-    return left
+    records = [ended_in(Path(t["out"]), t["invocation"]) for t in trials]
+    return [t for t, record in zip(trials, records) if record is None or record["failed"]]
 
 
 def train_trial(param: dict[str, Any]) -> None:

@@ -44,7 +44,7 @@ WATCHDOG_MARK = "(stacks below)"
 class TeardownWatchdog:
     """Where the teardown after a signal is, and the timer that ends it if it gets stuck.
 
-    ``arm(budget_s)`` (once, from the first signal) starts a daemon thread: if the process is
+    ``arm()`` (once, from the first signal) starts a daemon thread: if the process is
     still alive ``budget_s`` later it prints one line naming the phase, dumps every thread's stack
     to stderr and exits: 0 once the exit hooks have run (only the middleware's teardown was left:
     nothing of the node's work is lost), 1 before (a hook or a callback hung). A second signal
@@ -54,17 +54,18 @@ class TeardownWatchdog:
     WORK_DONE = ("destroying the nodes", "shutting down the middleware")
     """The phases after which the node's own work (exit hooks included) is complete."""
 
-    def __init__(self, label: str) -> None:
+    def __init__(self, label: str, budget_s: float) -> None:
         self.label = label
+        self.budget_s = budget_s
         self.phase = "spinning"
         self.armed = False
 
-    def arm(self, budget_s: float) -> None:
+    def arm(self) -> None:
         if self.armed:
             return
         self.armed = True
-        faulthandler.dump_traceback_later(budget_s + LAST_RESORT_S, exit=True)
-        threading.Thread(target=self._expire_after, args=(budget_s,), daemon=True).start()
+        faulthandler.dump_traceback_later(self.budget_s + LAST_RESORT_S, exit=True)
+        threading.Thread(target=self._expire_after, args=(self.budget_s,), daemon=True).start()
 
     def _expire_after(self, budget_s: float) -> None:
         time.sleep(budget_s)
@@ -74,15 +75,14 @@ class TeardownWatchdog:
         """Dump the stacks and exit now (the exit code says whether the work was done)."""
         code = 0 if self.phase in self.WORK_DONE else 1
         print(
-            f"{self.label}: {why}; exiting with {code} (stacks below)", file=sys.stderr, flush=True
+            f"{self.label}: {why}; exiting with {code} {WATCHDOG_MARK}", file=sys.stderr, flush=True
         )
         faulthandler.dump_traceback(all_threads=True)
         sys.stderr.flush()
         os._exit(code)
 
 
-_watchdog = TeardownWatchdog("node")
-_teardown_budget_s = TEARDOWN_S
+_watchdog = TeardownWatchdog("node", TEARDOWN_S)
 
 
 def _interrupt(signum, frame) -> None:
@@ -92,7 +92,7 @@ def _interrupt(signum, frame) -> None:
     if _signalled:
         _watchdog.end(f"a second signal ({signal.Signals(signum).name}) while {_watchdog.phase}")
     _signalled.append(signum)
-    _watchdog.arm(_teardown_budget_s)
+    _watchdog.arm()
 
 
 def run_nodes(
@@ -114,9 +114,7 @@ def run_nodes(
     ``teardown_s``: the time the rest of the teardown gets before ``TeardownWatchdog`` ends the
     process [s]; a second signal ends it at once.
     """
-    global _teardown_budget_s
-    _watchdog.label = label
-    _teardown_budget_s = drain_s + teardown_s
+    _watchdog.label, _watchdog.budget_s = label, drain_s + teardown_s
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
