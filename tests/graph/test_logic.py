@@ -483,6 +483,58 @@ def test_resend_until_every_agent_asked_and_server_state_round_trip(pushing, tmp
         state.step_at(110.0, 0.25)
 
 
+def test_a_restarted_server_resumes_with_the_pose_history_it_saved(pushing, tmp_path):
+    """A server killed after freezing step k - 1 saved the poses its velocity estimate used;
+    restarted, it gets only step k's re-sent pose before it freezes (lockstep), and with the
+    saved history its snapshot of step k is the uninterrupted server's (exactly, for bodies
+    moving at constant velocity and yaw rate); without it every body would stand still."""
+    from et_server.server_logic import ServerState
+
+    period_s, mocap_hz, k = pushing.timing.control_period_s, 120.0, 8
+    velocity = {name: (0.02 * i + 0.05, -0.03 * i, 0.1 * i - 0.2) for i, name in enumerate(BODIES)}
+
+    def pose(name: str, t: float) -> tuple[float, float, float, float]:
+        vx, vy, w = velocity[name]
+        return (t, 1.0 + vx * t, 0.5 + vy * t, math.remainder(3.0 + w * t, 2 * math.pi))
+
+    def feed(server: ObservationServer, stamps) -> None:
+        for t in stamps:
+            for name in BODIES:
+                assert server.on_pose(name, *pose(name, t)) is None
+
+    grid = [i / mocap_hz for i in range(int(k * period_s * mocap_hz) + 1)]
+    before_k = [t for t in grid if t <= (k - 1) * period_s + 1e-9]
+    uninterrupted, killed = ObservationServer(pushing, BODIES), ObservationServer(pushing, BODIES)
+    for server in (uninterrupted, killed):
+        server.reset(3)
+        feed(server, before_k)
+        server.freeze(k - 1, (k - 1) * period_s)
+    ServerState.of(killed).save(str(tmp_path / "state.json"))
+    feed(uninterrupted, [t for t in grid if t > (k - 1) * period_s + 1e-9])
+    expected = uninterrupted.freeze(k, k * period_s)
+    assert np.abs(expected.broadcast).max() > 0
+
+    def restarted(state: ServerState) -> Snapshot:
+        server = ObservationServer(pushing, BODIES)
+        feed(server, [k * period_s])  # the simulator re-sends step k's poses and its tick
+        state.restore(server)
+        return server.freeze(k, k * period_s)
+
+    state = ServerState.load(str(tmp_path / "state.json"))
+    assert [len(state.poses[name]) for name in BODIES] == [2, 2, 2, 2]
+    resumed = restarted(state)
+    assert np.allclose(resumed.broadcast, expected.broadcast, atol=1e-9)
+    assert np.allclose(resumed.fields, expected.fields, atol=1e-9)
+    state.poses = {}  # as before the history was saved: the velocities come out as zero
+    assert not np.allclose(restarted(state).fields, expected.fields, atol=1e-3)
+    (tmp_path / "nan.json").write_text(
+        '{"episode": 3, "ledger": {"episode_cost": 0, "step_costs": {}},'
+        ' "poses": {"payload": [[0.0, NaN, 0.0, 0.0]]}}'
+    )
+    with pytest.raises(ValueError, match="cannot resume from .*nan.json.*finite"):
+        ServerState.load(str(tmp_path / "nan.json"))
+
+
 def test_the_estop_latch_file_survives_a_restart_and_fails_safe(tmp_path):
     """An agent restarted after a crash reads the latch its predecessor wrote: engaged stays
     engaged; no file is released; a file it cannot read counts as engaged."""

@@ -142,6 +142,11 @@ class PoseTrack:
     def last_stamp(self) -> float | None:
         return self._samples[-1][0] if self._samples else None
 
+    def history(self) -> list[tuple[float, float, float, float]]:
+        """The ``window`` newest accepted samples ``(stamp_s, x_m, y_m, yaw_rad)``, oldest
+        first: what :meth:`estimate` uses, so a restarted receiver can resume from them."""
+        return list(self._samples)[-self.window :]
+
     def clear(self) -> None:
         self._samples.clear()
         self._rejected.clear()

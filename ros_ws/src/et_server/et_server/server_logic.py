@@ -403,8 +403,8 @@ def resend_due(
 
 @dataclass
 class ServerState:
-    """What a restarted server needs to resume its episode: the episode, its cost ledger and
-    the goal (None: the task's)."""
+    """What a restarted server needs to resume its episode: the episode, its cost ledger, the
+    goal (None: the task's) and each body's newest poses (the velocity estimate's history)."""
 
     episode: int
     ledger: CostLedger
@@ -413,10 +413,15 @@ class ServerState:
     """Timer trigger (robot mode): the node clock's time [s] the episode's step 0 was frozen
     at, so that a restarted server takes up the step the team is at; None in lockstep (the
     simulator's tick says the step)."""
+    poses: dict[str, list[tuple[float, float, float, float]]] = field(default_factory=dict)
+    """Per body, the samples ``(stamp_s, x_m, y_m, yaw_rad)`` its velocity estimate used at the
+    last save (oldest first). Without them a restarted server's first snapshot would say every
+    body stands still: in lockstep it gets only the step's re-sent pose before it freezes."""
 
     @classmethod
     def of(cls, server: ObservationServer, started_s: float | None = None) -> ServerState:
-        return cls(server.episode, server.ledger, server.builder.goal_m, started_s)
+        poses = {name: track.history() for name, track in server.tracks.items()}
+        return cls(server.episode, server.ledger, server.builder.goal_m, started_s, poses)
 
     def step_at(self, now_s: float, period_s: float) -> int:
         """The control step a timer-driven episode is at ``now_s`` (the next to freeze)."""
@@ -431,6 +436,7 @@ class ServerState:
             "ledger": self.ledger.to_dict(),
             "goal_m": self.goal_m,
             "started_s": self.started_s,
+            "poses": {name: [list(sample) for sample in s] for name, s in self.poses.items()},
         }
         tmp = f"{path}.tmp"
         with open(tmp, "w") as stream:
@@ -444,18 +450,42 @@ class ServerState:
             with open(path) as stream:
                 state = json.load(stream)
             goal, started = state.get("goal_m"), state.get("started_s")
+            poses = {
+                str(name): [_pose_sample(sample) for sample in samples]
+                for name, samples in state.get("poses", {}).items()
+            }
             return cls(
                 int(state["episode"]),
                 CostLedger.from_dict(state["ledger"]),
                 None if goal is None else (float(goal[0]), float(goal[1])),
                 None if started is None else float(started),
+                poses,
             )
-        except (OSError, ValueError, KeyError, TypeError, IndexError) as error:
+        except (OSError, ValueError, KeyError, TypeError, IndexError, AttributeError) as error:
             raise ValueError(f"cannot resume from {path}: {error}") from error
 
     def restore(self, server: ObservationServer) -> None:
-        """Resume this episode on ``server`` (reset to it, with the ledger and goal)."""
+        """Resume this episode on ``server`` (reset to it, with the ledger, goal and pose
+        history). Poses the server received before it knew the episode are kept, after the
+        saved ones they follow; a saved sample its track now rejects is left out."""
+        held = {name: track.history() for name, track in server.tracks.items()}
         server.reset(self.episode)
         server.ledger = self.ledger
         if self.goal_m is not None:
             server.builder.set_goal(*self.goal_m)
+        for name, track in server.tracks.items():
+            saved = self.poses.get(name, [])
+            newest_saved = saved[-1][0] if saved else -math.inf
+            for sample in [*saved, *(s for s in held[name] if s[0] > newest_saved)]:
+                try:
+                    track.add(*sample)
+                except PoseRejected:
+                    continue
+
+
+def _pose_sample(sample: Any) -> tuple[float, float, float, float]:
+    """A saved ``[stamp_s, x_m, y_m, yaw_rad]``; ValueError unless four finite numbers."""
+    values = tuple(float(v) for v in sample)
+    if len(values) != 4 or not all(math.isfinite(v) for v in values):
+        raise ValueError(f"pose sample {sample!r} is not four finite numbers")
+    return values  # type: ignore[return-value]

@@ -98,7 +98,9 @@ PARAMETERS = {
         0,
         10000,
     ),
-    "state_file": ("where the running episode's cost ledger is kept for a restart ('' = off)",),
+    "state_file": (
+        "where the running episode's ledger and poses are kept for a restart ('' = off)",
+    ),
     "pose_topics": (
         "per body, payload first: remapped pose topics ([''] = the mocap_prefix scheme)",
     ),
@@ -253,7 +255,7 @@ class ServerNode(Node):
         self.try_freeze()
 
     def save_state(self) -> None:
-        """The episode, its ledger and goal, for a restart (atomically)."""
+        """The episode, its ledger, goal and pose history, for a restart (atomically)."""
         if self.state_file:
             ServerState.of(self.logic, self.timer_started_s).save(self.state_file)
 
@@ -474,6 +476,7 @@ class ServerNode(Node):
         msg.header.frame_id = "world"
         self.broadcast_pub.publish(msg)
         self.current, self.current_sent_s = msg, self.steady_s()
+        self.save_state()  # after the broadcast (its latency counts): the poses just used
 
     def resend(self) -> None:
         msg, now_s = self.current, self.steady_s()
