@@ -18,13 +18,16 @@ class RequestFlood:
     Each request names a step that never exists (``step``), so the server must reject it; every
     future is kept, so the caller can check that each one was answered (none dropped
     silently). The rogue's reply queue is deep: what is measured is the server, not the rogue
-    dropping its own replies.
+    dropping its own replies. The rate is kept on average: each timer callback sends every
+    request due by then (a loaded Python process fires its timer late, and one request per
+    callback reached only 290-460 of 500 requests/s on 2 cores).
     """
 
     def __init__(
         self, node, service: str, rate_hz: float, count: int, requester: int = 0, step: int = 10**6
     ) -> None:
         from et_interfaces.srv import RequestFields
+        from rclpy.clock import Clock, ClockType
         from rclpy.qos import QoSProfile
 
         self.node, self.rate_hz, self.count = node, rate_hz, count
@@ -37,11 +40,14 @@ class RequestFlood:
         self.sent: list = []
         self.answered: list = []
         self.timer = None
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.started_s = 0.0
 
     def start(self) -> None:
         """Start sending (a no-op once started)."""
         if self.timer is None:
-            self.timer = self.node.create_timer(1.0 / self.rate_hz, self._send)
+            self.started_s = self._now_s()
+            self.timer = self.node.create_timer(1.0 / self.rate_hz, self._send, clock=self.steady)
 
     def stop(self) -> None:
         if self.timer is not None:
@@ -53,8 +59,12 @@ class RequestFlood:
         """Every request sent and answered."""
         return len(self.sent) >= self.count and len(self.answered) >= len(self.sent)
 
+    def _now_s(self) -> float:
+        return self.steady.now().nanoseconds * 1e-9
+
     def _send(self) -> None:
-        if len(self.sent) < self.count:
+        due = min(self.count, int((self._now_s() - self.started_s) * self.rate_hz) + 1)
+        while len(self.sent) < due:
             future = self.client.call_async(self.request)
             future.add_done_callback(lambda f: self.answered.append(f.result()))
             self.sent.append(future)
