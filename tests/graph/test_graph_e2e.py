@@ -421,6 +421,13 @@ def test_hostile_poses_and_a_spoofed_request_change_nothing(graph, tiny_pushing_
 
     clock = []
     graph.node.create_subscription(Clock, "/clock", lambda m: clock.append(m.clock), 10)
+    payload_stamps = []
+    graph.node.create_subscription(
+        PoseStamped,
+        "/vrpn_mocap/payload/pose",
+        lambda m: payload_stamps.append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9),
+        10,
+    )
 
     def pose(stamp_s: float, x: float = 0.0, quaternion_w: float = 1.0) -> PoseStamped:
         msg = PoseStamped()
@@ -437,7 +444,12 @@ def test_hostile_poses_and_a_spoofed_request_change_nothing(graph, tiny_pushing_
     def inject(step: int) -> None:
         if step != 40:
             return
-        now = clock[-1].sec + clock[-1].nanosec * 1e-9  # the simulator's time
+        # Drain what is queued first: on a loaded machine this process's view of the
+        # simulator can lag by more than the jump sample's margin, which then arrives older
+        # than the payload's last pose and is counted as out of order instead.
+        for _ in range(500):  # each call runs at most one ready callback
+            graph.rclpy.spin_once(graph.node, timeout_sec=0.0)
+        now = max(clock[-1].sec + clock[-1].nanosec * 1e-9, max(payload_stamps, default=0.0))
         for msg in (
             pose(now, x=float("nan")),
             negative,
@@ -466,7 +478,8 @@ def test_hostile_poses_and_a_spoofed_request_change_nothing(graph, tiny_pushing_
     statuses = [s for array in diagnostics for s in array.status if s.hardware_id == "payload"]
     assert statuses, "no /diagnostics from the server"
     counts = {kv.key: int(kv.value) for kv in statuses[-1].values}
-    assert all(counts[reason] >= 1 for reason in REJECTION_REASONS), counts
+    missing = [reason for reason in REJECTION_REASONS if counts.get(reason, 0) < 1]
+    assert not missing, f"not counted: {missing}; all counts: {counts}"
     assert counts["track restarts"] == 0
     codes = graph.stop()
     assert all(code == 0 for code in codes.values()), codes
