@@ -940,3 +940,25 @@ def test_the_event_dr_recipe_starts_from_the_high_dr_run_of_its_seed(tmp_path):
     )  # fmt: skip
     assert result.returncode == 2, result.stderr
     assert "add pushing-high-dr to --policies" in result.stderr
+
+
+def test_a_run_without_a_validation_success_gives_up_and_stays_ended_when_resumed(tmp_path):
+    """``--give-up-updates`` ends a run that has not had one validation success by then (10
+    steps are too short for the transport here), keeps its weights and log, and a resume trains
+    no further; a run whose validation succeeds (a 100 m success radius) goes on to its budget."""
+    config = tiny_config(total_episodes=40, eval_every_episodes=4, give_up_updates=25)
+    Trainer(config, tmp_path / "run").train(progress=False)
+    rows = read_rows(tmp_path / "run" / "log.csv")
+    assert all(float(r["eval_success"]) == 0.0 for r in rows)
+    updates = [int(r["updates"]) for r in rows]
+    assert updates[-1] >= 25 and updates[-2] < 25 and int(rows[-1]["episodes"]) < 40
+    meta = json.loads((tmp_path / "run" / "policy" / "policy.json").read_text())
+    assert meta["gave_up"] is True and meta["updates"] == updates[-1]
+    resumed = Trainer(config, tmp_path / "run")
+    resumed.load_checkpoint(tmp_path / "run" / "checkpoint.pt")
+    assert resumed.gave_up
+    resumed.train(progress=False)
+    assert len(read_rows(tmp_path / "run" / "log.csv")) == len(rows)
+    succeeding = dataclasses.replace(config, task_overrides={**TINY, "success_radius_m": 100.0})
+    Trainer(succeeding, tmp_path / "on").train(progress=False)
+    assert len(read_rows(tmp_path / "on" / "log.csv")) == 10

@@ -104,7 +104,13 @@ _HIGH_STOP = ["--stop-at-success", "0.98"]
 # pushing-high is. The shipped session-10 runs (30 minutes each) first validated >= 0.98 at
 # 20 / 12 / 10 min (low, seeds 0 / 1 / 2) and 15 / 16 / 16 min (none), and every one of those
 # checkpoints is a prefix of the shipped run (session 12; docs/experiments.md).
-_FIXED_STOP = _HIGH_STOP
+# Validated every 320 episodes (5 parallel batches, 3,000 updates: pushing-high's cadence in
+# updates; training does not depend on it) rather than every 1,280, so the stop comes when the
+# curve gets there, not up to 12,000 updates later. And a seed that has had no validation
+# success by 80,000 updates ends there (``--give-up-updates``): in session 13 the seeds that
+# learned first succeeded on validation at 32-56k updates, the two that never did (low and
+# none, seed 2) were still at 0.00 after 128-152k updates and 30 minutes each.
+_FIXED_STOP = [*_HIGH_STOP, "--eval-every", "320", "--give-up-updates", "80000"]
 
 EVENT_PENALTY_LAMBDA = 0.06
 """eq. (5)'s lambda of the pushing-event recipe (the task YAML keeps the paper's 0.01)."""

@@ -89,6 +89,10 @@ class TrainConfig:
     """Write checkpoint.pt this often."""
     stop_at_success: float = 0.0
     """Stop early once a periodic evaluation reaches this success rate (0: never)."""
+    give_up_updates: int = 0
+    """End the run as one that did not learn once it has made this many updates while no
+    periodic evaluation (validation seeds) has yet had a single success (0: never). It keeps
+    its weights and is reported with the other seeds; it only stops spending the minutes."""
     penalty_warmup_episodes: int = 0
     """Event mode: eq. (5)'s lambda in the training reward rises linearly from 0 to the task's
     value over this many episodes (0: the task's value from the start), so the agents first
@@ -177,6 +181,8 @@ class Trainer:
         self.last_eval: EvalResult | None = None
         self.stopped_at_success = False
         """``stop_at_success`` was reached: the run is over (a resumed run trains no further)."""
+        self.gave_up = False
+        """``give_up_updates`` passed without a validation success: the run is over too."""
         self.best_score: tuple[float, float] | None = None
         self.losses: dict[str, float] = {"critic_loss": float("nan"), "actor_loss": float("nan")}
 
@@ -298,6 +304,7 @@ class Trainer:
                 "wall_s": self.wall_s,
                 "best_score": self.best_score,
                 "stopped_at_success": self.stopped_at_success,
+                "gave_up": self.gave_up,
                 "noise_generator": self.noise_generator.get_state(),
                 "sample_generator": self.sample_generator.get_state(),
                 "update_generator": self.update_generator.get_state(),
@@ -360,6 +367,7 @@ class Trainer:
         self.wall_s = state["wall_s"]
         self.best_score = state.get("best_score")
         self.stopped_at_success = state.get("stopped_at_success", False)
+        self.gave_up = state.get("gave_up", False)
         self.noise_generator.set_state(state["noise_generator"])
         self.sample_generator.set_state(state["sample_generator"])
         torch.set_rng_state(state["torch_rng"])
@@ -376,6 +384,8 @@ class Trainer:
             "episodes": self.episodes,
             "updates": self.learner.updates,
             "wall_time_s": round(self.wall_s, 1),
+            "stopped_at_success": self.stopped_at_success,
+            "gave_up": self.gave_up,
             "commit": self.commit,
             "train_config": {k: v for k, v in dataclasses.asdict(cfg).items() if k != "maddpg"},
             "maddpg": dataclasses.asdict(cfg.maddpg),
@@ -421,7 +431,11 @@ class Trainer:
             dynamic_ncols=True,
         )
         try:
-            while self.episodes < cfg.total_episodes and not self.stopped_at_success:
+            while (
+                self.episodes < cfg.total_episodes
+                and not self.stopped_at_success
+                and not self.gave_up
+            ):
                 if cfg.max_wall_s and self.wall_s >= cfg.max_wall_s:
                     break
                 start = time.perf_counter()
@@ -476,6 +490,16 @@ class Trainer:
                     and self.last_eval
                     and self.last_eval.success_rate >= cfg.stop_at_success
                 )
+                self.gave_up = bool(
+                    cfg.give_up_updates
+                    and self.learner.updates >= cfg.give_up_updates
+                    and (self.best_score is None or self.best_score[0] <= 0.0)
+                )
+                if self.gave_up:
+                    bar.write(
+                        f"train: no validation success in {self.learner.updates} updates "
+                        f"(--give-up-updates {cfg.give_up_updates}): the run ends here"
+                    )
         finally:
             bar.close()
             log_file.close()

@@ -55,6 +55,8 @@ def train_command(shipped: Shipped) -> tuple[str, list[str]]:
     ]
     if train.get("stop_at_success"):
         args += ["--stop-at-success", str(train["stop_at_success"])]
+    if train.get("give_up_updates"):
+        args += ["--give-up-updates", str(train["give_up_updates"])]
     if train.get("compile_env"):
         args.append("--compile-env")
     if train.get("penalty_warmup_episodes"):
@@ -85,6 +87,11 @@ def train_command(shipped: Shipped) -> tuple[str, list[str]]:
         )
     if train.get("stop_at_success"):
         notes.append("`--stop-at-success` ends the run at the first evaluation reaching it")
+    if meta.get("gave_up"):
+        notes.append(
+            "`--give-up-updates` ended this run: no validation success by "
+            f"{train['give_up_updates']} updates"
+        )
     if meta.get("commit"):
         notes.append(
             f"trained at commit `{meta['commit']}`: check it out to reproduce the run bit for "
