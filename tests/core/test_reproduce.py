@@ -79,6 +79,10 @@ def test_reproduce_trains_ships_and_stays_on_loopback(tmp_path):
     assert metadata["evaluation"]["episodes"] == 20
     seeds = json.loads((shipped / "seeds.json").read_text())
     assert sorted(row["seed"] for row in seeds) == [0, 1]
+    for row in seeds:  # how each seed's run ended, for the results page
+        final = json.loads((runs[row["seed"]] / "policy" / "policy.json").read_text())
+        assert row["training_updates"] == final["updates"] > 0
+        assert row["ended"] in ("episode budget", "validation success >= 0.98"), row
     record = json.loads((tmp_path / "policies" / "reproduce.json").read_text())
     assert record["trials"] == 4 and record["train_wall_s"] > 0 and record["invocations"] == 1
     assert sorted(record["runs"]) == [

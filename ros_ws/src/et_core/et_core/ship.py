@@ -63,6 +63,32 @@ def exact_control_bounds_file(directory: Path) -> None:
     path.write_text(json.dumps(metadata, indent=2) + "\n")
 
 
+def how_it_ended(run: Path) -> dict[str, Any]:
+    """How training run ``run`` ended, from its final ``policy/policy.json``: its updates, its
+    trainer's wall time and why it stopped; {} where there is none (a policy re-evaluated in
+    place, or a run trained before the reason was recorded)."""
+    path = run / "policy" / "policy.json"
+    if not path.exists():
+        return {}
+    meta = json.loads(path.read_text())
+    train = meta.get("train_config", {})
+    if "gave_up" not in meta:
+        return {}
+    if meta["gave_up"]:
+        ended = f"gave up: no validation success by {train['give_up_updates']} updates"
+    elif meta.get("stopped_at_success"):
+        ended = f"validation success >= {train['stop_at_success']:g}"
+    elif meta["episodes"] >= train["total_episodes"]:
+        ended = "episode budget"
+    else:
+        ended = "wall-time budget"
+    return {
+        "training_updates": meta["updates"],
+        "training_wall_s": meta["wall_time_s"],
+        "ended": ended,
+    }
+
+
 def ship(
     run: Path,
     target: Path,
@@ -123,6 +149,7 @@ def ship(
                 "mean_comm_cost": result.mean_comm_cost,
                 "episodes": episodes,
                 "env_steps": seed_policy.metadata["env_steps"],
+                **how_it_ended(seed_run),
             }
         )
         if seed_run != run:

@@ -260,13 +260,20 @@ def seed_spread(data: Collected) -> list[str]:
             std = math.sqrt(sum((x - mean) ** 2 for x in rates) / max(1, len(rates) - 1))
             lines += [f"`{name}` ({source}):", ""]
             lines += table(
-                ["seed", "success", "mean E", "mean C"],
+                ["seed", "success", "mean E", "mean C", "training", "run ended by"],
                 [
                     [
                         str(r["seed"]),
                         f"{float(r['success_rate']):.3f}",
                         f"{float(r['mean_performance']):.2f}",
                         fmt_cost(float(r["mean_comm_cost"])),
+                        (
+                            f"{r['training_updates']:,} updates, "
+                            f"{float(r['training_wall_s']) / 60:.1f} min"
+                            if "training_updates" in r
+                            else "-"
+                        ),
+                        r.get("ended", "-"),
                     ]
                     for r in seed_rows
                 ],
