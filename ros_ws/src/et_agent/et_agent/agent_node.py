@@ -120,7 +120,12 @@ class AgentNode(Node):
         self.last_broadcast_s: float | None = None
         self.last_own = np.full(self.num_dims, MASKED_VALUE)
         self.last_step_msg: AgentStep | None = None
-        self.create_timer(0.005, self.check_pending, clock=self.steady)
+        # Runs only while a step waits for its answer (started by the broadcast, cancelled when
+        # the step is decided): polling at 200 Hz between steps cost each agent about a tenth
+        # of a core in real time, which a flooded 2-core machine does not have.
+        self.pending_timer = self.create_timer(
+            0.005, self.check_pending, clock=self.steady, autostart=False
+        )
         self.create_timer(0.1, self.watchdog, clock=self.steady)
         self.stopped = True
         self.get_logger().info(
@@ -239,6 +244,7 @@ class AgentNode(Node):
         self.cycle.start(
             PendingStep(msg.episode, msg.step, self.now_s(), agent_mask, field_mask, msg, request)
         )
+        self.pending_timer.reset()
         self.send_pending_request()
 
     def send_pending_request(self) -> None:
@@ -273,6 +279,7 @@ class AgentNode(Node):
 
     def finish(self, answer: RequestFields.Response | None) -> None:
         pending = self.cycle.take()
+        self.pending_timer.cancel()
         shape = (self.config.num_agents, self.num_dims, self.num_fields)
         if answer is None:
             decoded = Answer.none(*shape)

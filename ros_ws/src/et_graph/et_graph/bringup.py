@@ -136,8 +136,11 @@ def node_specs(options, num_agents: int) -> list[NodeSpec]:
                         "policy": policy,
                         "request_budget_s": budget_s,
                         "stale_after_s": stale_s,
-                        # One time base: header stamps on the simulator's /clock.
-                        "use_sim_time": True,
+                        # No /clock: in the simulated graph an agent stamps nothing of its own
+                        # (Twist commands; its AgentStep carries the broadcast's sim stamp) and
+                        # times its budget on the steady clock, so sim time would only cost it
+                        # a /clock callback per mocap sample (120/s), CPU a flooded 2-core
+                        # machine does not have.
                     },
                     rename=True,
                 )

@@ -42,6 +42,7 @@ class RequestFlood:
         self.timer = None
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.started_s = 0.0
+        self.last_sent_s = 0.0
 
     def start(self) -> None:
         """Start sending (a no-op once started)."""
@@ -64,10 +65,18 @@ class RequestFlood:
 
     def _send(self) -> None:
         due = min(self.count, int((self._now_s() - self.started_s) * self.rate_hz) + 1)
+        if len(self.sent) >= due:
+            return
         while len(self.sent) < due:
             future = self.client.call_async(self.request)
             future.add_done_callback(lambda f: self.answered.append(f.result()))
             self.sent.append(future)
+        self.last_sent_s = self._now_s()
+
+    @property
+    def sending_s(self) -> float:
+        """Seconds from the start to the last request sent (the achieved rate's time base)."""
+        return max(self.last_sent_s - self.started_s, 0.0)
 
 
 @dataclass
@@ -143,6 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         flood.stop()
         print(json.dumps({"sent": len(flood.sent), "answered": len(flood.answered),
+                          "sending_s": round(flood.sending_s, 2),
                           "seconds": round(time.monotonic() - started, 2)}), flush=True)  # fmt: skip
         node.destroy_node()
         rclpy.try_shutdown()

@@ -13,6 +13,7 @@ second per body and reason, and published on ``/diagnostics`` (1 Hz).
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 
@@ -63,6 +64,17 @@ REQUEST_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 DRAIN_LIMIT = 100
 """Requests served per request callback at most (``drain_requests``), so that the other
 callbacks (poses, ticks) still run between bursts."""
+DROPPED = RequestFields.Response()
+"""What a request callback returns for a request dropped unanswered (``send_unless_dropped``)."""
+
+
+def send_unless_dropped(service, response, header) -> None:
+    """``service.send_response``, except for ``DROPPED``: rclpy's executor sends whatever a
+    service callback returns, and a rate-limited request must cost no answer."""
+    if response is not DROPPED:
+        type(service).send_response(service, response, header)
+
+
 POSE_RELIABILITY = dict(
     zip(POSE_RELIABILITY_CHOICES, (ReliabilityPolicy.BEST_EFFORT, ReliabilityPolicy.RELIABLE))
 )
@@ -218,6 +230,12 @@ class ServerNode(Node):
             )
             for index, name in enumerate(self.robot_names)
         ]
+        for service in self.request_services:
+            # rclpy's executor sends whatever the callback returns; a rate-limited request
+            # taken by the executor (not by ``drain_requests``) is dropped unanswered too: the
+            # answer would cost this process, the rogue and every other client of the service
+            # (each reads the service's replies) the CPU the other agents' answers need.
+            service.send_response = functools.partial(send_unless_dropped, service)
         self.create_service(ResetEpisode, SERVER_RESET, self.on_reset)
         self.create_service(SetGoal, SERVER_SET_GOAL, self.on_set_goal)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -490,8 +508,10 @@ class ServerNode(Node):
         self, request: RequestFields.Request, response: RequestFields.Response, endpoint: int
     ) -> RequestFields.Response:
         answered = self.on_request(request, response, endpoint)
+        if answered is None:
+            self.dropped_requests[endpoint] += 1
         self.drain_requests(endpoint)
-        return answered or response  # the executor answers this one whatever: refused, empty
+        return DROPPED if answered is None else answered
 
     def drain_requests(self, endpoint: int, limit: int = DRAIN_LIMIT) -> None:
         """Serve, in this callback, up to ``limit`` requests queued behind this one on the
@@ -528,16 +548,6 @@ class ServerNode(Node):
             list(request.field_mask),
             endpoint=endpoint,
         )
-        response.accepted, response.error, response.step = (
-            answer.accepted,
-            answer.error,
-            answer.step,
-        )
-        sec = int(answer.stamp_s)
-        response.stamp.sec, response.stamp.nanosec = sec, round((answer.stamp_s - sec) * 1e9)
-        response.values = answer.values.tolist()
-        response.received = answer.received.tolist()
-        response.own_values = answer.own_values.tolist()
         if not answer.accepted:
             # Counted always, logged once a second per endpoint (a flood cannot flood the log),
             # published as an event only within the endpoint's per-step budget.
@@ -548,7 +558,17 @@ class ServerNode(Node):
                     f"({self.logic.rejected_requests[endpoint]} so far): {answer.error}"
                 )
             if not publish_event:
-                return None
+                return None  # dropped before any of its answer is built
+        response.accepted, response.error, response.step = (
+            answer.accepted,
+            answer.error,
+            answer.step,
+        )
+        sec = int(answer.stamp_s)
+        response.stamp.sec, response.stamp.nanosec = sec, round((answer.stamp_s - sec) * 1e9)
+        response.values = answer.values.tolist()
+        response.received = answer.received.tolist()
+        response.own_values = answer.own_values.tolist()
         event = CommEvent(
             episode=self.logic.episode,
             step=answer.step,
