@@ -111,3 +111,22 @@ def test_training_flags_are_generated_from_train_config():
     assert names <= set(vars(parse_args(["--out", "o"])))
     with pytest.raises(SystemExit):
         parse_args(["--out", "o", "--comm-mode", "sometimes"])
+
+
+def test_the_reproduction_line_names_the_policies_shipped_since_from_other_runs(tmp_path):
+    """A policy re-shipped from another run directory after a reproduction is not credited to
+    it: the results page names it and where it came from."""
+    import json
+
+    from et_core.results.commands import reshipped_since
+
+    for name, runs in (("a", "runs/r1"), ("b", "runs/r2"), ("c", "runs/r1")):
+        (tmp_path / name).mkdir()
+        meta = {"shipped_from": f"{runs}/{name}-s0/policy-best"}
+        (tmp_path / name / "policy.json").write_text(json.dumps(meta))
+    record = {"policies": ["a", "b", "c"]}
+    assert reshipped_since(tmp_path, record) == (
+        " Shipped since from other runs, so not timed above: `b` (from `runs/r2`); their "
+        "seeds' minutes are in the seed tables below."
+    )
+    assert reshipped_since(tmp_path, {"policies": ["a", "c"]}) == ""

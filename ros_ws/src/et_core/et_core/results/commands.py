@@ -154,10 +154,32 @@ def reproduce_line(policies: Path) -> list[str]:
     return [
         (
             f"Reproduced: {how}{per_run}; shipping (1000-episode evaluation of every seed) "
-            f"{record.get('ship_wall_s', 0) / 60:.1f} min.{rest}"
+            f"{record.get('ship_wall_s', 0) / 60:.1f} min.{rest}{reshipped_since(policies, record)}"
         ),
         "",
     ]
+
+
+def reshipped_since(policies: Path, record: dict) -> str:
+    """A sentence naming the reproduction's policies shipped since from runs of another
+    directory (a later recipe), or "": the page must not credit the reproduction with them."""
+    sources = {}
+    for name in record.get("policies", []):
+        path = policies / name / "policy.json"
+        if path.exists():
+            shipped_from = json.loads(path.read_text()).get("shipped_from", "")
+            sources[name] = str(Path(shipped_from).parent.parent) if shipped_from else ""
+    if not sources:
+        return ""
+    usual = max(set(sources.values()), key=list(sources.values()).count)
+    later = {name: source for name, source in sources.items() if source != usual}
+    if not later:
+        return ""
+    listed = ", ".join(f"`{name}` (from `{source}`)" for name, source in sorted(later.items()))
+    return (
+        f" Shipped since from other runs, so not timed above: {listed}; their seeds' minutes "
+        "are in the seed tables below."
+    )
 
 
 def reproduce(shipped: Iterable[Shipped], episodes: int) -> list[str]:
