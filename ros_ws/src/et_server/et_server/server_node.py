@@ -508,10 +508,8 @@ class ServerNode(Node):
         self, request: RequestFields.Request, response: RequestFields.Response, endpoint: int
     ) -> RequestFields.Response:
         answered = self.on_request(request, response, endpoint)
-        if answered is None:
-            self.dropped_requests[endpoint] += 1
         self.drain_requests(endpoint)
-        return DROPPED if answered is None else answered
+        return answered
 
     def drain_requests(self, endpoint: int, limit: int = DRAIN_LIMIT) -> None:
         """Serve, in this callback, up to ``limit`` requests queued behind this one on the
@@ -528,19 +526,17 @@ class ServerNode(Node):
                     request, header = service.handle.service_take_request(RequestFields.Request)
                 if header is None:
                     return
-                response = self.on_request(request, RequestFields.Response(), endpoint)
-                if response is not None:
-                    service.send_response(response, header)
-                else:
-                    self.dropped_requests[endpoint] += 1
+                service.send_response(
+                    self.on_request(request, RequestFields.Response(), endpoint), header
+                )
         except InvalidHandle:
             return  # the service is being destroyed (shutdown)
 
     def on_request(
         self, request: RequestFields.Request, response: RequestFields.Response, endpoint: int
-    ) -> RequestFields.Response | None:
-        """Serve or refuse one request on ``endpoint``'s service; None: rate limited (refused
-        beyond the endpoint's budget this step), to be dropped."""
+    ) -> RequestFields.Response:
+        """Serve or refuse one request on ``endpoint``'s service; ``DROPPED`` (counted) if it
+        is rate limited (refused beyond the endpoint's budget this step): never answered."""
         answer = self.logic.handle_request(
             int(request.requester),
             int(request.step),
@@ -558,7 +554,8 @@ class ServerNode(Node):
                     f"({self.logic.rejected_requests[endpoint]} so far): {answer.error}"
                 )
             if not publish_event:
-                return None  # dropped before any of its answer is built
+                self.dropped_requests[endpoint] += 1
+                return DROPPED  # before any of its answer is built
         response.accepted, response.error, response.step = (
             answer.accepted,
             answer.error,
