@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -201,3 +202,33 @@ def test_trials_that_did_not_end_well_in_this_invocation_are_unfinished(tmp_path
         "failed",
         "done-before",
     ]
+
+
+def test_a_signal_to_the_reproduction_is_passed_on_and_ends_it_without_a_traceback():
+    """SIGINT to ``reproduce.py`` (the process outside the loopback namespace) reaches the run
+    inside once; the outer process waits for it and exits with its code, without a traceback
+    (session 15: a SIGINT left one and the Ray processes behind)."""
+    inner = (
+        "import signal, sys, time\n"
+        "got = []\n"
+        "signal.signal(signal.SIGINT, lambda *a: got.append(1))\n"
+        "print('ready', flush=True)\n"
+        "deadline = time.monotonic() + 20\n"
+        "while not got and time.monotonic() < deadline:\n"
+        "    time.sleep(0.05)\n"
+        "time.sleep(0.5)\n"  # a second SIGINT would be counted here
+        "sys.exit(10 + len(got))\n"
+    )
+    outer = (
+        "import sys\n"
+        "from et_core.reproduce import in_loopback_namespace\n"
+        f"sys.exit(in_loopback_namespace(['-c', {inner!r}], [sys.executable]))\n"
+    )
+    process = subprocess.Popen(
+        [sys.executable, "-c", outer], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    assert process.stdout.readline().strip() == "ready"
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=30)
+    assert process.returncode == 11, (process.returncode, err)  # the child's: one SIGINT
+    assert "Traceback" not in err, err

@@ -33,6 +33,7 @@ import itertools
 import json
 import os
 import shlex
+import signal
 import subprocess
 import sys
 import threading
@@ -64,7 +65,9 @@ def in_loopback_namespace(argv: list[str], command: list[str]) -> int:
     ``argv`` inside a new user + network namespace (loopback only); its rc."""
     command = ["unshare", "--map-root-user", "--net", *command, *argv]
     try:
-        return subprocess.run(command, env={**os.environ, NETNS_ENV: "1"}, check=False).returncode
+        # Its own process group: a Ctrl-C at the terminal reaches only this process, which
+        # passes it on once (Tune takes a second SIGINT as "kill the trials now").
+        child = subprocess.Popen(command, env={**os.environ, NETNS_ENV: "1"}, process_group=0)
     except FileNotFoundError:
         print(
             "reproduce: `unshare` (util-linux) is needed to keep the local Ray cluster on "
@@ -72,6 +75,17 @@ def in_loopback_namespace(argv: list[str], command: list[str]) -> int:
             file=sys.stderr,
         )
         return 2
+    # A SIGINT or SIGTERM to this process goes to the run inside (Tune stops its trials, which
+    # keep their checkpoints); this one waits for it and exits with its code, not a traceback.
+    previous = {
+        signum: signal.signal(signum, lambda signum, frame: child.send_signal(signum))
+        for signum in (signal.SIGINT, signal.SIGTERM)
+    }
+    try:
+        return child.wait()
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 def trial_dir(runs: Path, name: str, seed: int, point: dict[str, Any]) -> Path:

@@ -91,13 +91,9 @@ class StandInRig:
              "-p", f"mocap_rate_hz:={self.rig.mocap_rate_hz}"],
         )  # fmt: skip
         self.commands: list[tuple[float, float]] = []
+        """(when robot 1's agent sent it [s, monotonic], its u_v [m/s])."""
         self.payload: tuple[float, float] | None = None
-        g.node.create_subscription(
-            Twist,
-            self.rig.robots[1].cmd_topic,
-            lambda m: self.commands.append((time.monotonic(), m.linear.x)),
-            10,
-        )
+        g.node.create_subscription(Twist, self.rig.robots[1].cmd_topic, self.on_command, 10)
         g.node.create_subscription(
             PoseStamped,
             self.rig.payload_pose_topic,
@@ -138,8 +134,15 @@ class StandInRig:
         self.graph.call(self.sim_reset, ResetEpisode.Request(seed=self.seed, episode=1))
         self.graph.call(self.graph.server_reset, ResetEpisode.Request(seed=0, episode=0))
 
+    def on_command(self, msg, info) -> None:
+        # Stamped with the DDS source time (when the agent sent it, system clock) moved onto
+        # the monotonic scale: on a busy machine this process may take a command late, and a
+        # command sent before a stop must not count as one sent after it.
+        age_s = (time.time_ns() - info["source_timestamp"]) * 1e-9
+        self.commands.append((time.monotonic() - age_s, msg.linear.x))
+
     def commands_since(self, t: float) -> list[float]:
-        """Robot 1's commanded u_v [m/s] received since monotonic time ``t``."""
+        """Robot 1's commanded u_v [m/s] sent since monotonic time ``t``."""
         return [u for stamp, u in self.commands if stamp >= t]
 
     def distance_to_goal_m(self) -> float:

@@ -12,7 +12,8 @@ from collections.abc import Callable, Iterable
 
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
@@ -95,6 +96,15 @@ def _interrupt(signum, frame) -> None:
     _watchdog.arm()
 
 
+EXECUTORS: dict[str, Callable[[], Executor]] = {
+    "single": SingleThreadedExecutor,
+    "events": EventsExecutor,
+}
+"""The executors a node may spin in. ``events``: rclpy's EventsExecutor (Jazzy, experimental),
+which takes messages and runs timers in C++: a raw subscription costs about a third of the CPU
+per message that it costs in the SingleThreadedExecutor (scripts/bench_executors.py)."""
+
+
 def run_nodes(
     label: str,
     make_nodes: Callable[[], Iterable[Node]],
@@ -102,6 +112,7 @@ def run_nodes(
     on_exit: Callable[[Node], None] | None = None,
     drain_s: float = 0.0,
     teardown_s: float = TEARDOWN_S,
+    executor: str = "single",
 ) -> None:
     """Init rclpy, spin the nodes ``make_nodes()`` builds, exit cleanly; never returns.
 
@@ -121,16 +132,16 @@ def run_nodes(
     nodes: list[Node] = []
     code = 0
     try:
-        executor = SingleThreadedExecutor()
+        spinner = EXECUTORS[executor]()
         for node in make_nodes():
             nodes.append(node)
-            executor.add_node(node)
+            spinner.add_node(node)
         while not _signalled and rclpy.ok():
-            executor.spin_once(timeout_sec=SPIN_PERIOD_S)
+            spinner.spin_once(timeout_sec=SPIN_PERIOD_S)
         _watchdog.phase = "draining"
         deadline = time.monotonic() + drain_s
         while time.monotonic() < deadline and rclpy.ok():
-            executor.spin_once(timeout_sec=0.01)
+            spinner.spin_once(timeout_sec=0.01)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:

@@ -135,7 +135,14 @@ def finish_recording(node: RecorderNode) -> None:
 
 def main(args: list[str] | None = None) -> None:
     # Half a second more after the stop: what the graph sent before it is recorded.
-    run_nodes("et_recorder", lambda: [RecorderNode()], args, on_exit=finish_recording, drain_s=0.5)
+    run_nodes(
+        "et_recorder",
+        lambda: [RecorderNode()],
+        args,
+        on_exit=finish_recording,
+        drain_s=0.5,
+        executor="events",
+    )
 
 
 if __name__ == "__main__":

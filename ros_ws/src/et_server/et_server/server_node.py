@@ -239,7 +239,11 @@ class ServerNode(Node):
         self.create_service(ResetEpisode, SERVER_RESET, self.on_reset)
         self.create_service(SetGoal, SERVER_SET_GOAL, self.on_set_goal)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(0.01, self.try_freeze, clock=self.steady)
+        # Polls for the snapshot timeout only while a step waits to be frozen (a pose or an
+        # input arriving tries at once): an idle 100 Hz timer costs CPU the agents need.
+        self.freeze_poll = self.create_timer(
+            0.01, self.try_freeze, clock=self.steady, autostart=False
+        )
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.reported_rejections: dict[str, int] = {}
         self.skipped_steps = 0
@@ -268,7 +272,7 @@ class ServerNode(Node):
         if self.timer_step == 0:
             self.timer_started_s = self.now_s()
             self.save_state()
-        self.freeze_trigger.arm(tick, self.steady_s())
+        self.arm_freeze(tick)
         self.timer_step += 1
         self.try_freeze()
 
@@ -445,7 +449,7 @@ class ServerNode(Node):
             pending = self.freeze_trigger.tick
             if pending is not None:
                 self.report_skipped(pending, msg.step)
-            self.freeze_trigger.arm(msg, self.steady_s())
+            self.arm_freeze(msg)
             self.try_freeze()
 
     def report_skipped(self, pending: StepTick, next_step: int) -> None:
@@ -460,10 +464,16 @@ class ServerNode(Node):
                 f"began before its {', '.join(waiting) or 'data'} arrived"
             )
 
+    def arm_freeze(self, tick: StepTick) -> None:
+        """Step ``tick`` waits to be frozen: poll for its timeout until it is."""
+        self.freeze_trigger.arm(tick, self.steady_s())
+        self.freeze_poll.reset()
+
     def try_freeze(self) -> None:
         trigger = self.freeze_trigger
         tick = trigger.tick
         if tick is None:
+            self.freeze_poll.cancel()
             return
         t = stamp_seconds(tick.header.stamp)
         # Timer trigger: the newest poses are the snapshot (staleness is judged in freeze).
@@ -474,6 +484,7 @@ class ServerNode(Node):
         if not trigger.due(now_s, ready):
             return
         trigger.clear()
+        self.freeze_poll.cancel()
         try:
             snapshot = self.logic.freeze(tick.step, t)
         except ValueError as error:
@@ -593,7 +604,9 @@ class ServerNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    run_nodes("et_server", lambda: [ServerNode()], args)
+    # EventsExecutor: the server takes every pose sample of the mocap stream and every request
+    # of a flood; in C++ each costs a third of the CPU (scripts/bench_executors.py).
+    run_nodes("et_server", lambda: [ServerNode()], args, executor="events")
 
 
 if __name__ == "__main__":
