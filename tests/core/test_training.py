@@ -962,3 +962,8 @@ def test_a_run_without_a_validation_success_gives_up_and_stays_ended_when_resume
     succeeding = dataclasses.replace(config, task_overrides={**TINY, "success_radius_m": 100.0})
     Trainer(succeeding, tmp_path / "on").train(progress=False)
     assert len(read_rows(tmp_path / "on" / "log.csv")) == 10
+    # --give-up-below: successes at or below the bar do not keep a run going.
+    barred = dataclasses.replace(succeeding, give_up_below=1.0)
+    Trainer(barred, tmp_path / "barred").train(progress=False)
+    barred_rows = read_rows(tmp_path / "barred" / "log.csv")
+    assert float(barred_rows[0]["eval_success"]) == 1.0 and len(barred_rows) < 10

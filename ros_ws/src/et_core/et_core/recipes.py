@@ -109,8 +109,14 @@ _HIGH_STOP = ["--stop-at-success", "0.98"]
 # curve gets there, not up to 12,000 updates later. And a seed that has had no validation
 # success by 80,000 updates ends there (``--give-up-updates``): in session 13 the seeds that
 # learned first succeeded on validation at 32-56k updates, the two that never did (low and
-# none, seed 2) were still at 0.00 after 128-152k updates and 30 minutes each.
-_FIXED_STOP = [*_HIGH_STOP, "--eval-every", "320", "--give-up-updates", "80000"]
+# none, seed 2) were still at 0.00 after 128-152k updates and 30 minutes each. "Success" is a
+# validation success rate above 0.25 (``--give-up-below``): in session 15 a dead seed (none,
+# seed 2) once had 4 of 200 validation episodes succeed (0.02), which kept it going to the
+# 30-minute cap; over the 12 low / none runs of sessions 13-15 the seeds that learned were all
+# at 0.5 or more by 69k updates, the dead ones at most 0.02 by 80k.
+_FIXED_STOP = [
+    *_HIGH_STOP, "--eval-every", "320", "--give-up-updates", "80000", "--give-up-below", "0.25",
+]  # fmt: skip
 
 EVENT_PENALTY_LAMBDA = 0.06
 """eq. (5)'s lambda of the pushing-event recipe (the task YAML keeps the paper's 0.01)."""

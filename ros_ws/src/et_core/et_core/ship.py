@@ -75,7 +75,11 @@ def how_it_ended(run: Path) -> dict[str, Any]:
     if "gave_up" not in meta:
         return {}
     if meta["gave_up"]:
-        ended = f"gave up: no validation success by {train['give_up_updates']} updates"
+        above = train.get("give_up_below", 0.0)
+        ended = (
+            f"gave up: no validation success{f' above {above:g}' if above else ''} "
+            f"by {train['give_up_updates']} updates"
+        )
     elif meta.get("stopped_at_success"):
         ended = f"validation success >= {train['stop_at_success']:g}"
     elif meta["episodes"] >= train["total_episodes"]:

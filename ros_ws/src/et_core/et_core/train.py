@@ -93,6 +93,9 @@ class TrainConfig:
     """End the run as one that did not learn once it has made this many updates while no
     periodic evaluation (validation seeds) has yet had a single success (0: never). It keeps
     its weights and is reported with the other seeds; it only stops spending the minutes."""
+    give_up_below: float = 0.0
+    """With ``give_up_updates``: a run gives up there unless some periodic evaluation's success
+    rate has exceeded this (0: a single success anywhere keeps it going)."""
     penalty_warmup_episodes: int = 0
     """Event mode: eq. (5)'s lambda in the training reward rises linearly from 0 to the task's
     value over this many episodes (0: the task's value from the start), so the agents first
@@ -493,12 +496,13 @@ class Trainer:
                 self.gave_up = bool(
                     cfg.give_up_updates
                     and self.learner.updates >= cfg.give_up_updates
-                    and (self.best_score is None or self.best_score[0] <= 0.0)
+                    and (self.best_score is None or self.best_score[0] <= cfg.give_up_below)
                 )
                 if self.gave_up:
                     bar.write(
-                        f"train: no validation success in {self.learner.updates} updates "
-                        f"(--give-up-updates {cfg.give_up_updates}): the run ends here"
+                        f"train: no validation success above {cfg.give_up_below:g} in "
+                        f"{self.learner.updates} updates (--give-up-updates "
+                        f"{cfg.give_up_updates}): the run ends here"
                     )
         finally:
             bar.close()
