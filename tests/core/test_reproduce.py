@@ -232,3 +232,16 @@ def test_a_signal_to_the_reproduction_is_passed_on_and_ends_it_without_a_traceba
     _, err = process.communicate(timeout=30)
     assert process.returncode == 11, (process.returncode, err)  # the child's: one SIGINT
     assert "Traceback" not in err, err
+
+
+def test_a_reproduction_of_part_of_the_set_keeps_the_record_of_the_whole(tmp_path):
+    """Re-training one policy must not replace the one-command total of the whole set."""
+    from et_core.reproduce import write_record
+
+    path = tmp_path / "reproduce.json"
+    whole = {"policies": ["pushing-high", "pushing-none"], "train_wall_s": 9051.2}
+    assert write_record(path, whole)
+    assert not write_record(path, {"policies": ["pushing-none"], "train_wall_s": 2900.0})
+    assert json.loads(path.read_text()) == whole
+    again = {"policies": ["pushing-high", "pushing-none"], "train_wall_s": 8000.0}
+    assert write_record(path, again) and json.loads(path.read_text()) == again

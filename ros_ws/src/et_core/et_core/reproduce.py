@@ -293,6 +293,25 @@ def best_on_validation(run_dirs: list[Path]) -> Path:
     return max(run_dirs, key=score)
 
 
+def write_record(path: Path, record: dict[str, Any]) -> bool:
+    """Write this reproduction's ``record`` (its wall times) to ``path`` unless ``path`` holds
+    the record of a reproduction that covered policies this one did not: re-training part of
+    the set must not replace the set's one-command total (the results page then names the
+    re-shipped policies, and their minutes are in their seeds.json). Returns whether written."""
+    if path.exists():
+        previous = json.loads(path.read_text())
+        left_out = sorted(set(previous.get("policies", [])) - set(record["policies"]))
+        if left_out:
+            print(
+                f"reproduce: {path} keeps the record of the reproduction that also trained "
+                f"{', '.join(left_out)}; this one's minutes are in each policy's seeds.json",
+                file=sys.stderr,
+            )
+            return False
+    path.write_text(json.dumps(record, indent=2) + "\n")
+    return True
+
+
 def ship_all(
     args: argparse.Namespace,
     trials: list[dict[str, Any]],
@@ -323,8 +342,7 @@ def ship_all(
         for t in trials
         if (Path(t["out"]) / "policy" / "policy.json").exists()
     }
-    path = Path(args.policies_dir) / "reproduce.json"
-    path.write_text(json.dumps(record, indent=2) + "\n")
+    write_record(Path(args.policies_dir) / "reproduce.json", record)
     if not args.no_results:
         results = [sys.executable, str(root / "scripts" / "make_results.py")]
         results += ["--policies", args.policies_dir, "--runs", str(runs)]
