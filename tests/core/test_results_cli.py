@@ -120,13 +120,15 @@ def test_the_reproduction_line_names_the_policies_shipped_since_from_other_runs(
 
     from et_core.results.commands import reshipped_since
 
-    for name, runs in (("a", "runs/r1"), ("b", "runs/r2"), ("c", "runs/r1")):
-        (tmp_path / name).mkdir()
+    policies = tmp_path / "policies"
+    # Ray trials ship from absolute paths: shown from the repository (the policies' parent).
+    for name, runs in (("a", "runs/r1"), ("b", "runs/r2"), ("c", f"{tmp_path}/runs/r1")):
+        (policies / name).mkdir(parents=True)
         meta = {"shipped_from": f"{runs}/{name}-s0/policy-best"}
-        (tmp_path / name / "policy.json").write_text(json.dumps(meta))
+        (policies / name / "policy.json").write_text(json.dumps(meta))
     record = {"policies": ["a", "b", "c"]}
-    assert reshipped_since(tmp_path, record) == (
+    assert reshipped_since(policies, record) == (
         " Shipped since from other runs, so not timed above: `b` (from `runs/r2`); their "
         "seeds' minutes are in the seed tables below."
     )
-    assert reshipped_since(tmp_path, {"policies": ["a", "c"]}) == ""
+    assert reshipped_since(policies, {"policies": ["a", "c"]}) == ""

@@ -164,11 +164,15 @@ def reshipped_since(policies: Path, record: dict) -> str:
     """A sentence naming the reproduction's policies shipped since from runs of another
     directory (a later recipe), or "": the page must not credit the reproduction with them."""
     sources = {}
+    root = policies.resolve().parent  # the repository: absolute run paths are shown from it
     for name in record.get("policies", []):
         path = policies / name / "policy.json"
         if path.exists():
             shipped_from = json.loads(path.read_text()).get("shipped_from", "")
-            sources[name] = str(Path(shipped_from).parent.parent) if shipped_from else ""
+            run_dir = Path(shipped_from).parent.parent
+            if run_dir.is_absolute() and run_dir.is_relative_to(root):
+                run_dir = run_dir.relative_to(root)
+            sources[name] = str(run_dir) if shipped_from else ""
     if not sources:
         return ""
     usual = max(set(sources.values()), key=list(sources.values()).count)
