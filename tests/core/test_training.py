@@ -21,6 +21,7 @@ from et_core.config import load_task_config
 from et_core.maddpg import MADDPGConfig
 from et_core.policy import PolicyError, load_policy
 from et_core.rollout import run_episodes
+from et_core.ship import how_it_ended
 from et_core.train import LOG_COLUMNS, TrainConfig, Trainer
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -561,6 +562,38 @@ def test_a_run_stopped_at_its_success_target_stays_stopped_when_resumed(tmp_path
     # Without the target, the same run goes on to its episode budget.
     Trainer(dataclasses.replace(config, stop_at_success=0.0), tmp_path / "on").train(progress=False)
     assert len(read_rows(tmp_path / "on" / "log.csv")) == 10
+
+
+def test_a_stop_on_success_and_communication_needs_both_on_the_best_weights(tmp_path):
+    """``--stop-at-comm-cost`` adds a ceiling on the validated C to ``--stop-at-success``: an
+    event run whose every episode succeeds stops at its first evaluation when that
+    evaluation's C is under the ceiling, and runs on to its budget when it is not; the
+    kept best weights are the ones checked, and their C survives a resume."""
+    config = tiny_config(
+        total_episodes=16,
+        eval_every_episodes=4,
+        stop_at_success=0.5,
+        task_overrides={**TINY, "success_radius_m": 100.0},
+    )
+    cheap = Trainer(dataclasses.replace(config, stop_at_comm_cost=1e9), tmp_path / "cheap")
+    cheap.train(progress=False)
+    first = read_rows(tmp_path / "cheap" / "log.csv")
+    assert [r["episodes"] for r in first] == ["4"] and cheap.stopped_at_success
+    first_c = float(first[0]["eval_comm_cost"])
+    assert first_c > 0 and cheap.best_comm_cost == pytest.approx(first_c)
+
+    # A ceiling below every validated C: never stopped, to the episode budget.
+    strict = Trainer(dataclasses.replace(config, stop_at_comm_cost=1e-6), tmp_path / "strict")
+    strict.train(progress=False)
+    rows = read_rows(tmp_path / "strict" / "log.csv")
+    assert len(rows) == 4 and not strict.stopped_at_success
+    assert min(float(r["eval_comm_cost"]) for r in rows) > 1e-6
+    resumed = Trainer(strict.config, tmp_path / "strict")
+    resumed.load_checkpoint(tmp_path / "strict" / "checkpoint.pt")
+    assert resumed.best_comm_cost == strict.best_comm_cost is not None
+    meta = json.loads((tmp_path / "cheap" / "policy" / "policy.json").read_text())
+    assert how_it_ended(tmp_path / "cheap")["ended"] == "validation success >= 0.5 and C <= 1e+09"
+    assert meta["train_config"]["stop_at_comm_cost"] == 1e9
 
 
 def test_checkpoint_without_replay_buffer_is_refused(tmp_path):

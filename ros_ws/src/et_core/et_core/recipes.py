@@ -91,8 +91,11 @@ _EVENT_DR_WARM_START = [
 # at the same success and E (docs/experiments.md, session 10). lambda rises from 0 over the
 # first 9,600 episodes (``--penalty-warmup-episodes``): the team first polishes its pushing with
 # every field free, then learns what a field costs; from the stopped high source it reaches
-# validation 0.98 at C <= 130 in 4.4-6.1 min (session 11). Needs runs/pushing-high-s<seed>/ first:
-# about 8 + 21 minutes of one core.
+# validation 0.98 at C <= 130 in 4.4-6.1 min (session 11). It ends there (``--stop-at-comm-cost``
+# beside ``--stop-at-success``: the best validated weights at success >= 0.98 with C <= 130, the
+# issue's target and the paper's C): in session 13 the full 38,400 episodes took 19-22 min a
+# seed and their later checkpoints were better only in C (4-13 instead of 9-78) and E by 1-3%.
+# Needs runs/pushing-high-s<seed>/ first: about 8 + 5 minutes of one core.
 # Pushing, full communication: the fast recipe, ended at its first validation success >= 0.98
 # (``--stop-at-success``; validation seeds, never the evaluation ones). The curve up to there is
 # the full run's (training is deterministic), so the stop only drops the minutes after it:
@@ -128,6 +131,7 @@ _EVENT_WARM_START = [
     "--select-by", "return",
     "--task-overrides", json.dumps({"comm.penalty_lambda": EVENT_PENALTY_LAMBDA}),
     "--penalty-warmup-episodes", "9600",
+    *_HIGH_STOP, "--stop-at-comm-cost", "130",
 ]  # fmt: skip
 RECIPES: dict[str, list[str]] = {
     f"{task}-{mode}": ["--task", task, "--comm-mode", mode, *flags]

@@ -82,6 +82,8 @@ def how_it_ended(run: Path) -> dict[str, Any]:
         )
     elif meta.get("stopped_at_success"):
         ended = f"validation success >= {train['stop_at_success']:g}"
+        if train.get("stop_at_comm_cost"):
+            ended += f" and C <= {train['stop_at_comm_cost']:g}"
     elif meta["episodes"] >= train["total_episodes"]:
         ended = "episode budget"
     else:

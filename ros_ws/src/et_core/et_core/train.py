@@ -89,6 +89,10 @@ class TrainConfig:
     """Write checkpoint.pt this often."""
     stop_at_success: float = 0.0
     """Stop early once a periodic evaluation reaches this success rate (0: never)."""
+    stop_at_comm_cost: float = 0.0
+    """With ``stop_at_success``: the stop also needs that evaluation's mean C (eq. 10) at or
+    below this, so an event-triggered run ends once it is both good and cheap (0: no
+    condition on C). Both are checked on the best validated weights, the ones shipped."""
     give_up_updates: int = 0
     """End the run as one that did not learn once it has made this many updates while no
     periodic evaluation (validation seeds) has yet had a single success (0: never). It keeps
@@ -187,6 +191,8 @@ class Trainer:
         self.gave_up = False
         """``give_up_updates`` passed without a validation success: the run is over too."""
         self.best_score: tuple[float, float] | None = None
+        self.best_comm_cost: float | None = None
+        """Mean C of the validation behind ``best_score`` (the weights in ``policy-best/``)."""
         self.losses: dict[str, float] = {"critic_loss": float("nan"), "actor_loss": float("nan")}
 
     def penalty_lambda_now(self) -> float:
@@ -282,6 +288,20 @@ class Trainer:
             dtype=torch.float32,  # validation only ranks checkpoints: the fast precision
         )
 
+    def _target_reached(self) -> bool:
+        """``stop_at_success`` (and ``stop_at_comm_cost``) met by the best validated weights.
+
+        Without a condition on C this is the first validation at the success target: the best
+        weights rank by success first, so they are that validation's."""
+        cfg = self.config
+        if not cfg.stop_at_success or self.best_score is None:
+            return False
+        if self.best_score[0] < cfg.stop_at_success:
+            return False
+        return not cfg.stop_at_comm_cost or (
+            self.best_comm_cost is not None and self.best_comm_cost <= cfg.stop_at_comm_cost
+        )
+
     def _keep_if_best(self, result: EvalResult) -> None:
         """Export the weights to ``policy-best/`` when validation improves (success, then E).
 
@@ -293,6 +313,7 @@ class Trainer:
         score = (result.success_rate, second)
         if self.best_score is None or score > self.best_score:
             self.best_score = score
+            self.best_comm_cost = result.mean_comm_cost
             self.export_policy(result, directory="policy-best")
 
     # ---- persistence ---------------------------------------------------------------------
@@ -306,6 +327,7 @@ class Trainer:
                 "env_steps": self.env_steps,
                 "wall_s": self.wall_s,
                 "best_score": self.best_score,
+                "best_comm_cost": self.best_comm_cost,
                 "stopped_at_success": self.stopped_at_success,
                 "gave_up": self.gave_up,
                 "noise_generator": self.noise_generator.get_state(),
@@ -369,6 +391,7 @@ class Trainer:
         self.episodes, self.env_steps = state["episodes"], state["env_steps"]
         self.wall_s = state["wall_s"]
         self.best_score = state.get("best_score")
+        self.best_comm_cost = state.get("best_comm_cost")
         self.stopped_at_success = state.get("stopped_at_success", False)
         self.gave_up = state.get("gave_up", False)
         self.noise_generator.set_state(state["noise_generator"])
@@ -488,11 +511,7 @@ class Trainer:
                     C=f"{metrics['train_comm_cost']:.0f}",
                     eval=f"{self.last_eval.success_rate:.2f}" if self.last_eval else "-",
                 )
-                self.stopped_at_success = bool(
-                    cfg.stop_at_success
-                    and self.last_eval
-                    and self.last_eval.success_rate >= cfg.stop_at_success
-                )
+                self.stopped_at_success = self._target_reached()
                 self.gave_up = bool(
                     cfg.give_up_updates
                     and self.learner.updates >= cfg.give_up_updates

@@ -55,8 +55,12 @@ def train_command(shipped: Shipped) -> tuple[str, list[str]]:
     ]
     if train.get("stop_at_success"):
         args += ["--stop-at-success", str(train["stop_at_success"])]
+    if train.get("stop_at_comm_cost"):
+        args += ["--stop-at-comm-cost", str(train["stop_at_comm_cost"])]
     if train.get("give_up_updates"):
         args += ["--give-up-updates", str(train["give_up_updates"])]
+    if train.get("give_up_below"):
+        args += ["--give-up-below", str(train["give_up_below"])]
     if train.get("compile_env"):
         args.append("--compile-env")
     if train.get("penalty_warmup_episodes"):
@@ -86,7 +90,10 @@ def train_command(shipped: Shipped) -> tuple[str, list[str]]:
             f"{meta.get('episodes')} episodes; the command above fixes that count instead"
         )
     if train.get("stop_at_success"):
-        notes.append("`--stop-at-success` ends the run at the first evaluation reaching it")
+        notes.append(
+            "`--stop-at-success` ends the run at the first evaluation reaching it"
+            + (" with C at most `--stop-at-comm-cost`" if train.get("stop_at_comm_cost") else "")
+        )
     if meta.get("gave_up"):
         notes.append(
             "`--give-up-updates` ended this run: no validation success by "
