@@ -124,8 +124,8 @@ def test_reproduce_trains_ships_and_stays_on_loopback(tmp_path):
 
 
 def test_schedule_starts_sources_first_and_longest_budgets_first():
-    """Chains first (each source before its warm-started runs), then the independent runs with
-    the longest --max-wall-s first; --seeds order kept within a key."""
+    """The chains' sources first, then the independent runs, then the warm-started runs, each
+    with the longest --max-wall-s first; --seeds order kept within a key."""
     from et_core.recipes import warm_start_source
     from et_core.reproduce import expected_wall_s, schedule
 
@@ -135,9 +135,9 @@ def test_schedule_starts_sources_first_and_longest_budgets_first():
     order = [(t["name"], t["seed"]) for t in schedule(trials)]
     assert order == [
         ("pushing-high", 1), ("pushing-high", 0), ("pushing-high-dr", 1), ("pushing-high-dr", 0),
+        ("pushing-none", 1), ("pushing-none", 0), ("transport-high", 1), ("transport-high", 0),
         ("pushing-event-dr", 1), ("pushing-event-dr", 0), ("pushing-event", 1),
-        ("pushing-event", 0), ("pushing-none", 1), ("pushing-none", 0), ("transport-high", 1),
-        ("transport-high", 0),
+        ("pushing-event", 0),
     ]  # fmt: skip
     assert expected_wall_s("pushing-none") > expected_wall_s("transport-high") > 0
 

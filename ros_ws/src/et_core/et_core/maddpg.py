@@ -385,7 +385,13 @@ class MADDPG:
         policy_actions, logits = self._training_actions(self.actor, obs, generator)  # (B, N, A)
         eye = torch.eye(n, dtype=torch.bool).view(n, 1, n, 1)  # critic i, batch, agent j, dim
         mixed = torch.where(eye, policy_actions.unsqueeze(0), actions.unsqueeze(0))  # (N, B, N, A)
-        q_policy = self.critic(state, mixed.flatten(2), heads=1)[0]
+        # The critics only pass the gradient on to the actions here: without their own weight
+        # gradients (which the next critic step would discard) the backward pass is cheaper.
+        self.critic.requires_grad_(False)
+        try:
+            q_policy = self.critic(state, mixed.flatten(2), heads=1)[0]
+        finally:
+            self.critic.requires_grad_(True)
         q_policy = q_policy + self._own_request_reward(policy_actions)
         if self.binary_gate:
             penalty = torch.cat([policy_actions[..., :k], logits[..., k:]], dim=-1).pow(2)

@@ -43,7 +43,9 @@ class BatchedMLP(nn.Module):
                 weight, bias = weight[:nets], bias[:nets]
             x = torch.baddbmm(bias, x, weight)
             if index < last:
-                x = torch.relu(x)
+                # In place: baddbmm's backward needs its inputs, not its output, so the ReLU
+                # may overwrite it (one allocation and one pass less per layer; same values).
+                x = x.relu_()
         return x
 
 

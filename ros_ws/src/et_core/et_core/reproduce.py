@@ -11,9 +11,9 @@ Each trial is ``et_core.train --recipe NAME --seed S`` (plus the search point's 
 Ray worker with one CPU, writing ``runs/<name>-s<seed>[-<point>]/``; a trial whose checkpoint
 exists resumes it, so an interrupted reproduction continues where it stopped (one interrupted by
 SIGINT ships nothing: every trial must have ended well in this run, ``unfinished``). All trials run in
-one Tune experiment, in an order (``schedule``) where every source run starts before the
-warm-started runs that need it and the longest budgets start first; a warm-started trial waits
-only for its own source run to finish (no barrier between waves). Locally Ray starts
+one Tune experiment, in an order (``schedule``) where the source runs start first, the
+warm-started runs that need them last, and the longest budgets first in between; a warm-started
+trial waits only for its own source run to finish (no barrier between waves). Locally Ray starts
 in a network namespace of its own that has nothing but a loopback interface (``unshare -rn``; Ray's
 servers bind every interface, and there the only one is 127.0.0.1), with no dashboard and no usage
 reporting, ``--max-concurrent`` trainings at a time.
@@ -121,11 +121,14 @@ def expected_wall_s(name: str) -> float:
 
 
 def schedule(trials: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The trials in the order Tune starts them (first in, first out): the runs of a warm-start
-    chain first, each source before the runs that start from it, then the independent runs,
-    each group with the longest wall budget first (so the short runs fill the ends). A
-    warm-started trial therefore only ever waits for a source that is already running: with
-    any number of concurrent slots, waiting cannot deadlock."""
+    """The trials in the order Tune starts them (first in, first out): the source runs of the
+    warm-start chains first, then the independent runs, then the warm-started runs (the
+    shallower in a chain first), each group with the longest wall budget first (so the short
+    runs fill the ends). A warm-started trial's source has then been started before every
+    independent run, so a slot rarely sits waiting for one (session 16: pushing-event seed 2
+    held a core idle for 5 minutes while its source still ran, when the warm-started runs came
+    right after the sources); and since every source comes before the runs that start from it,
+    waiting cannot deadlock with any number of concurrent slots."""
     sources = {t["after"] for t in trials if t["after"]}
 
     def depth(name: str) -> int:
@@ -133,8 +136,11 @@ def schedule(trials: list[dict[str, Any]]) -> list[dict[str, Any]]:
         return 0 if source is None else 1 + depth(source)
 
     def key(trial: dict[str, Any]) -> tuple[int, int, float]:
-        chained = trial["name"] in sources or trial["after"] is not None
-        return (0 if chained else 1, depth(trial["name"]), -expected_wall_s(trial["name"]))
+        if trial["after"] is not None:
+            group = 2
+        else:
+            group = 0 if trial["name"] in sources else 1
+        return (group, depth(trial["name"]), -expected_wall_s(trial["name"]))
 
     return sorted(trials, key=key)  # stable: --policies and --seeds order within a key
 
