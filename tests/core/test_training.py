@@ -711,6 +711,52 @@ def test_exact_request_cost_is_the_rewards_request_term_with_its_gradient():
         dataclasses.replace(LEARNING, comm_gate="gaussian", exact_request_cost=True)
 
 
+def test_the_actor_step_leaves_the_critics_gradients_to_the_critic_step():
+    """The actor step differentiates through the critics but computes none of their weight
+    gradients (the next critic step would discard them): after an update with an actor step the
+    critics' gradients are exactly those of one without, the critics still train, and the
+    actors get a gradient."""
+    from et_core.maddpg import MADDPG
+
+    env = make_env_for_update()
+    batch = random_batch(env, 64)
+    learners = []
+    for delay in (1, 2):  # the first update makes an actor step with delay 1, none with 2
+        torch.manual_seed(0)
+        config = dataclasses.replace(LEARNING, policy_delay=delay, batch_size=64)
+        learner = MADDPG(3, env.obs_dim, env.state_dim, env.action_dim, 2, config)
+        learner.update(batch, torch.Generator().manual_seed(0))
+        learners.append(learner)
+    with_actor, without = learners
+    for p, q in zip(with_actor.critic.parameters(), without.critic.parameters(), strict=True):
+        assert p.requires_grad and p.grad is not None and torch.equal(p.grad, q.grad)
+    assert all(p.grad is not None for p in with_actor.actor.parameters())
+    assert all(p.grad is None for p in without.actor.parameters())
+
+
+def make_env_for_update():
+    from et_core.tasks import make_env
+
+    return make_env(load_task_config("pushing"), 1, comm_mode="event")
+
+
+def random_batch(env, size: int) -> dict[str, torch.Tensor]:
+    """A replay minibatch of the env's shapes with seeded random contents."""
+    generator = torch.Generator().manual_seed(1)
+    n, a = 3, env.action_dim
+    state = torch.rand(size, env.state_dim, generator=generator)
+    next_state = torch.rand(size, env.state_dim, generator=generator)
+    return {
+        "obs": torch.rand(size, n, env.obs_dim, generator=generator),
+        "next_obs": torch.rand(size, n, env.obs_dim, generator=generator),
+        "state": state,
+        "next_state": next_state,
+        "actions": torch.rand(size, n, a, generator=generator) * 2 - 1,
+        "rewards": torch.rand(size, n, generator=generator),
+        "discounts": torch.full((size,), 0.99),
+    }
+
+
 def to_env(policy_actions, env):
     from et_core.policy import to_env_actions
 
