@@ -23,7 +23,7 @@ from et_interfaces.msg import AgentStep, PayloadBroadcast
 from et_interfaces.srv import RequestFields
 from et_ros.main import run_nodes
 from et_ros.params import described
-from et_ros.qos import LATCHED, RELIABLE
+from et_ros.qos import LATCHED, RELIABLE, RELIABLE_PUBLISHED
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -114,7 +114,7 @@ class AgentNode(Node):
         self.stamped = p("cmd_type", "twist").value == "twist_stamped"
         self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, cmd_topic, 10)
         self.safety = self._make_safety(p, policy) if bool(p("safety", False).value) else None
-        self.step_pub = self.create_publisher(AgentStep, AGENT_STEPS, RELIABLE)
+        self.step_pub = self.create_publisher(AgentStep, AGENT_STEPS, RELIABLE_PUBLISHED)
         self.client = self.create_client(RequestFields, request_service(self.robot_name))
         self.create_subscription(PayloadBroadcast, BROADCAST, self.on_broadcast, RELIABLE)
         self.last_broadcast_s: float | None = None

@@ -90,6 +90,13 @@ class RecorderNode(Node):
             reliable = all(
                 info.qos_profile.reliability == ReliabilityPolicy.RELIABLE for info in publishers
             )
+            # Transient local where every publisher keeps a history (et_ros.qos.RELIABLE_PUBLISHED,
+            # a latched e-stop): what was published before the publisher matched this reader is
+            # recorded too. A volatile publisher would not match such a reader, hence "every".
+            kept = all(
+                info.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                for info in publishers
+            )
             # Reliable topics: keep all (never drop what the publisher guarantees).
             qos = QoSProfile(
                 history=HistoryPolicy.KEEP_ALL if reliable else HistoryPolicy.KEEP_LAST,
@@ -97,7 +104,9 @@ class RecorderNode(Node):
                 reliability=ReliabilityPolicy.RELIABLE
                 if reliable
                 else ReliabilityPolicy.BEST_EFFORT,
-                durability=DurabilityPolicy.VOLATILE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL
+                if reliable and kept
+                else DurabilityPolicy.VOLATILE,
             )
             type_name = types[0]
             # The publishers' offered QoS, as rosbag2 records it (so a replay offers the same:

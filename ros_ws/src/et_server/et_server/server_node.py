@@ -39,7 +39,7 @@ from et_interfaces.msg import CommCost, CommEvent, PayloadBroadcast, StepTick
 from et_interfaces.srv import RequestFields, ResetEpisode, SetGoal
 from et_ros.main import run_nodes
 from et_ros.params import described
-from et_ros.qos import RELIABLE
+from et_ros.qos import RELIABLE, RELIABLE_PUBLISHED
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidHandle
@@ -216,9 +216,9 @@ class ServerNode(Node):
             self.create_timer(self.config.timing.control_period_s, self.on_period)
             self.resume_timer_episode()
         self.create_subscription(StepTick, TICK, self.on_tick, RELIABLE)
-        self.broadcast_pub = self.create_publisher(PayloadBroadcast, BROADCAST, RELIABLE)
-        self.cost_pub = self.create_publisher(CommCost, COMM_COST, RELIABLE)
-        self.event_pub = self.create_publisher(CommEvent, COMM_EVENTS, RELIABLE)
+        self.broadcast_pub = self.create_publisher(PayloadBroadcast, BROADCAST, RELIABLE_PUBLISHED)
+        self.cost_pub = self.create_publisher(CommCost, COMM_COST, RELIABLE_PUBLISHED)
+        self.event_pub = self.create_publisher(CommEvent, COMM_EVENTS, RELIABLE_PUBLISHED)
         # One request service per agent: the requester's identity is the endpoint it calls
         # (which SROS2 permissions can restrict to that robot's enclave), not a message field.
         self.request_services = [

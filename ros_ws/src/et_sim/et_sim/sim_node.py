@@ -36,7 +36,7 @@ from et_interfaces.msg import AgentStep, EpisodeResult, PayloadBroadcast, StepTi
 from et_interfaces.srv import ResetEpisode, SetGoal
 from et_ros.main import run_nodes
 from et_ros.params import described
-from et_ros.qos import RELIABLE
+from et_ros.qos import RELIABLE, RELIABLE_PUBLISHED
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -197,13 +197,13 @@ class SimNode(Node):
                 for key, name in zip(world_keys, bodies)
             }
             team.tick_pub = self.create_publisher(
-                StepTick, in_namespace(team.namespace, TICK), RELIABLE
+                StepTick, in_namespace(team.namespace, TICK), RELIABLE_PUBLISHED
             )
             team.result_pub = self.create_publisher(
-                EpisodeResult, in_namespace(team.namespace, EPISODE_RESULT), RELIABLE
+                EpisodeResult, in_namespace(team.namespace, EPISODE_RESULT), RELIABLE_PUBLISHED
             )
             team.applied_pubs = [
-                self.create_publisher(TwistStamped, f"/{name}/applied_cmd_vel", RELIABLE)
+                self.create_publisher(TwistStamped, f"/{name}/applied_cmd_vel", RELIABLE_PUBLISHED)
                 for name in team.robot_names
             ]
             team.commands = np.zeros((n, 2))
