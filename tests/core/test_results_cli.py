@@ -132,3 +132,18 @@ def test_the_reproduction_line_names_the_policies_shipped_since_from_other_runs(
         "seeds' minutes are in the seed tables below."
     )
     assert reshipped_since(policies, {"policies": ["a", "c"]}) == ""
+
+
+def test_a_warm_start_prints_where_the_source_commands_write_its_checkpoint():
+    """Ray trials record absolute paths: the printed command names the source run's own
+    ``--out`` (runs/<recipe>-s<seed>), so the two printed commands chain on any checkout."""
+    from et_core.results.commands import portable_init_from
+
+    assert (
+        portable_init_from("/work/main/runs/s16/pushing-high-s0/checkpoint.pt")
+        == "runs/pushing-high-s0/checkpoint.pt"
+    )
+    assert portable_init_from("runs/pushing-high-dr-s2/checkpoint.pt") == (
+        "runs/pushing-high-dr-s2/checkpoint.pt"
+    )
+    assert portable_init_from("/data/my_weights.pt") == "/data/my_weights.pt"

@@ -5,12 +5,24 @@ the page and its figures."""
 from __future__ import annotations
 
 import json
+import re
 import shlex
 from collections.abc import Iterable
 from pathlib import Path
 
 from et_core.results.collect import NAMES, Shipped
 from et_core.train import maddpg_cli_args
+
+_RUN_CHECKPOINT = re.compile(r"(?:.*/)?(?P<run>[\w.-]+-s\d+)/(?P<file>[\w.-]+\.pt)")
+
+
+def portable_init_from(path: str) -> str:
+    """A warm start's checkpoint as the printed commands write it: a run trained by
+    ``reproduce.py`` (``<runs>/<recipe>-s<seed>/checkpoint.pt``, often an absolute path on the
+    machine that trained it) becomes ``runs/<recipe>-s<seed>/checkpoint.pt``, where the printed
+    command of that source run puts it; any other path is kept as recorded."""
+    match = _RUN_CHECKPOINT.fullmatch(path)
+    return f"runs/{match['run']}/{match['file']}" if match else path
 
 
 def train_command(shipped: Shipped) -> tuple[str, list[str]]:
@@ -70,9 +82,13 @@ def train_command(shipped: Shipped) -> tuple[str, list[str]]:
     if train.get("task_overrides"):
         args += ["--task-overrides", json.dumps(train["task_overrides"])]
     if train.get("init_from"):
-        args += ["--init-from", str(train["init_from"])]
+        init_from = portable_init_from(str(train["init_from"]))
+        args += ["--init-from", init_from]
+        recorded = (
+            "" if init_from == train["init_from"] else f" (trained from `{train['init_from']}`)"
+        )
         notes.append(
-            f"it starts from `{train['init_from']}`, the final checkpoint of another run "
+            f"it starts from `{init_from}`, the final checkpoint of another run{recorded} "
             "(`--init-from`, a warm start): train that run first"
         )
     args += maddpg_cli_args(maddpg)
