@@ -124,22 +124,25 @@ def test_reproduce_trains_ships_and_stays_on_loopback(tmp_path):
 
 
 def test_schedule_starts_sources_first_and_longest_budgets_first():
-    """The chains' sources first, then the independent runs, then the warm-started runs, each
-    with the longest --max-wall-s first; --seeds order kept within a key."""
-    from et_core.recipes import warm_start_source
-    from et_core.reproduce import expected_wall_s, schedule
+    """The chains' sources first, then the light independent runs (transport), then the
+    warm-started runs, then the other independent runs (the 64-episode fixed schedules, side by
+    side at the end), each with the longest --max-wall-s first; --seeds order kept within a key."""
+    from et_core.recipes import RECIPES, warm_start_source
+    from et_core.reproduce import expected_wall_s, is_light_neighbour, schedule
 
     names = ["transport-high", "pushing-event-dr", "pushing-none", "pushing-event",
-             "pushing-high", "pushing-high-dr"]  # fmt: skip
+             "pushing-high", "pushing-high-dr", "pushing-low"]  # fmt: skip
     trials = [{"name": n, "seed": s, "after": warm_start_source(n)} for n in names for s in (1, 0)]
     order = [(t["name"], t["seed"]) for t in schedule(trials)]
     assert order == [
         ("pushing-high", 1), ("pushing-high", 0), ("pushing-high-dr", 1), ("pushing-high-dr", 0),
-        ("pushing-none", 1), ("pushing-none", 0), ("transport-high", 1), ("transport-high", 0),
+        ("transport-high", 1), ("transport-high", 0),
         ("pushing-event-dr", 1), ("pushing-event-dr", 0), ("pushing-event", 1),
         ("pushing-event", 0),
+        ("pushing-none", 1), ("pushing-none", 0), ("pushing-low", 1), ("pushing-low", 0),
     ]  # fmt: skip
     assert expected_wall_s("pushing-none") > expected_wall_s("transport-high") > 0
+    assert [n for n in RECIPES if is_light_neighbour(n)] == ["transport-event", "transport-high"]
 
 
 def test_a_killed_reproduction_keeps_its_training_time(tmp_path):

@@ -113,22 +113,52 @@ DONE_FILE = "trial-done.json"
 source's."""
 
 
+def _last_flag(name: str, flag: str) -> str | None:
+    """The value of recipe ``name``'s last ``flag`` (later flags override earlier ones)."""
+    args = RECIPES[name]
+    flags = [i for i, a in enumerate(args) if a == flag]
+    return args[flags[-1] + 1] if flags else None
+
+
 def expected_wall_s(name: str) -> float:
     """Recipe ``name``'s wall budget (its last ``--max-wall-s``; 0 if it has none)."""
-    args = RECIPES[name]
-    flags = [i for i, a in enumerate(args) if a == "--max-wall-s"]
-    return float(args[flags[-1] + 1]) if flags else 0.0
+    value = _last_flag(name, "--max-wall-s")
+    return float(value) if value is not None else 0.0
+
+
+LIGHT_NEIGHBOUR_MAX_ENVS = 16
+"""A recipe with at most this many parallel episodes (the transport ones) is a light neighbour:
+beside it a 64-episode pushing training keeps its pace (97 updates/s, as alone). Beside a
+256-episode pushing training (pushing-high) the same training drops to 73, beside pushing-low
+to 74 and beside another pushing-none to 79-84: two pushing updates on the two cores slow each
+other, a transport one does not (session 17, docs/benchmarks.md)."""
+
+
+def is_light_neighbour(name: str) -> bool:
+    """Whether recipe ``name`` trains few enough parallel episodes to leave its neighbour's
+    pace alone (:data:`LIGHT_NEIGHBOUR_MAX_ENVS`)."""
+    envs = _last_flag(name, "--num-envs")
+    return envs is not None and int(envs) <= LIGHT_NEIGHBOUR_MAX_ENVS
 
 
 def schedule(trials: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The trials in the order Tune starts them (first in, first out): the source runs of the
-    warm-start chains first, then the independent runs, then the warm-started runs (the
-    shallower in a chain first), each group with the longest wall budget first (so the short
-    runs fill the ends). A warm-started trial's source has then been started before every
-    independent run, so a slot rarely sits waiting for one (session 16: pushing-event seed 2
-    held a core idle for 5 minutes while its source still ran, when the warm-started runs came
-    right after the sources); and since every source comes before the runs that start from it,
-    waiting cannot deadlock with any number of concurrent slots."""
+    """The trials in the order Tune starts them (first in, first out), in four groups, each
+    with the longest wall budget first (so the short runs fill the ends):
+
+    1. the source runs of the warm-start chains;
+    2. the independent runs that are light neighbours (:func:`is_light_neighbour`): they run
+       beside the sources and then beside the warm-started runs;
+    3. the warm-started runs (the shallower in a chain first);
+    4. the other independent runs, which end the set side by side. These are the 64-episode
+       fixed schedules, whose time to target is the tightest: in session 16 they started
+       right after the sources and ran beside pushing-high at 65-72 updates/s; beside each
+       other they run at about 80.
+
+    A warm-started trial's source has then been started before it and before the light runs,
+    so a slot rarely sits waiting for one (session 16: pushing-event seed 2 held a core idle
+    for 5 minutes when the warm-started runs came right after the sources); and since every
+    source comes before the runs that start from it, waiting cannot deadlock with any number
+    of concurrent slots."""
     sources = {t["after"] for t in trials if t["after"]}
 
     def depth(name: str) -> int:
@@ -136,11 +166,14 @@ def schedule(trials: list[dict[str, Any]]) -> list[dict[str, Any]]:
         return 0 if source is None else 1 + depth(source)
 
     def key(trial: dict[str, Any]) -> tuple[int, int, float]:
+        name = trial["name"]
         if trial["after"] is not None:
             group = 2
+        elif name in sources:
+            group = 0
         else:
-            group = 0 if trial["name"] in sources else 1
-        return (group, depth(trial["name"]), -expected_wall_s(trial["name"]))
+            group = 1 if is_light_neighbour(name) else 3
+        return (group, depth(name), -expected_wall_s(name))
 
     return sorted(trials, key=key)  # stable: --policies and --seeds order within a key
 
