@@ -717,8 +717,9 @@ def test_the_actor_step_leaves_the_critics_gradients_to_the_critic_step():
     critics' gradients are exactly those of one without, the critics still train, and the
     actors get a gradient."""
     from et_core.maddpg import MADDPG
+    from et_core.tasks import make_env
 
-    env = make_env_for_update()
+    env = make_env(load_task_config("pushing"), 1, comm_mode="event")
     batch = random_batch(env, 64)
     learners = []
     for delay in (1, 2):  # the first update makes an actor step with delay 1, none with 2
@@ -732,12 +733,6 @@ def test_the_actor_step_leaves_the_critics_gradients_to_the_critic_step():
         assert p.requires_grad and p.grad is not None and torch.equal(p.grad, q.grad)
     assert all(p.grad is not None for p in with_actor.actor.parameters())
     assert all(p.grad is None for p in without.actor.parameters())
-
-
-def make_env_for_update():
-    from et_core.tasks import make_env
-
-    return make_env(load_task_config("pushing"), 1, comm_mode="event")
 
 
 def random_batch(env, size: int) -> dict[str, torch.Tensor]:
