@@ -31,13 +31,15 @@ PARTNERS = ["transport-high", "pushing-none", "pushing-low", "pushing-high"]
 
 
 def train(recipe: str, seed: int, out: Path, wall_s: float) -> subprocess.Popen:
-    return subprocess.Popen(
-        [sys.executable, "-m", "et_core.train", "--recipe", recipe, "--seed", str(seed),
-         "--out", str(out), "--max-wall-s", str(wall_s), "--no-progress"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )  # fmt: skip
+    """Start a training; its stderr goes to ``<out>.err`` (a pipe nobody reads could fill and
+    stall it)."""
+    with open(f"{out}.err", "w") as err:  # the child keeps its own copy of the descriptor
+        return subprocess.Popen(
+            [sys.executable, "-m", "et_core.train", "--recipe", recipe, "--seed", str(seed),
+             "--out", str(out), "--max-wall-s", str(wall_s), "--no-progress"],
+            stdout=subprocess.DEVNULL,
+            stderr=err,
+        )  # fmt: skip
 
 
 def steady_updates_per_s(log: Path, train_s: float) -> float:
@@ -54,12 +56,13 @@ def measure(target: str, partner: str | None, train_s: float, work: Path) -> flo
     out = Path(tempfile.mkdtemp(dir=work))
     other = train(partner, 1, out / "partner", 10 * train_s) if partner else None
     main = train(target, 0, out / "target", train_s)
-    _, err = main.communicate()
+    main.wait()
     if other is not None:
         other.terminate()
         other.wait(30)
     if main.returncode != 0:
-        raise RuntimeError(f"{target} failed: {err.strip().splitlines()[-1:]}")
+        last = (Path(f"{out / 'target'}.err").read_text().strip().splitlines() or [""])[-1]
+        raise RuntimeError(f"{target} failed: {last}")
     return steady_updates_per_s(out / "target" / "log.csv", train_s)
 
 

@@ -113,17 +113,17 @@ DONE_FILE = "trial-done.json"
 source's."""
 
 
-def _last_flag(name: str, flag: str) -> str | None:
-    """The value of recipe ``name``'s last ``flag`` (later flags override earlier ones)."""
-    args = RECIPES[name]
-    flags = [i for i, a in enumerate(args) if a == flag]
-    return args[flags[-1] + 1] if flags else None
+def recipe_flags(name: str) -> argparse.Namespace:
+    """Recipe ``name``'s training flags resolved as its trial resolves them
+    (``et_core.train.parse_args``: later flags win, unset ones take the dataclass defaults)."""
+    from et_core import train
+
+    return train.parse_args(["--recipe", name, "--out", ""])
 
 
 def expected_wall_s(name: str) -> float:
-    """Recipe ``name``'s wall budget (its last ``--max-wall-s``; 0 if it has none)."""
-    value = _last_flag(name, "--max-wall-s")
-    return float(value) if value is not None else 0.0
+    """Recipe ``name``'s wall budget (its ``--max-wall-s``; 0 if it has none)."""
+    return float(recipe_flags(name).max_wall_s)
 
 
 LIGHT_NEIGHBOUR_MAX_ENVS = 16
@@ -137,8 +137,7 @@ other, a transport one does not (session 17, docs/benchmarks.md)."""
 def is_light_neighbour(name: str) -> bool:
     """Whether recipe ``name`` trains few enough parallel episodes to leave its neighbour's
     pace alone (:data:`LIGHT_NEIGHBOUR_MAX_ENVS`)."""
-    envs = _last_flag(name, "--num-envs")
-    return envs is not None and int(envs) <= LIGHT_NEIGHBOUR_MAX_ENVS
+    return recipe_flags(name).num_envs <= LIGHT_NEIGHBOUR_MAX_ENVS
 
 
 def schedule(trials: list[dict[str, Any]]) -> list[dict[str, Any]]:

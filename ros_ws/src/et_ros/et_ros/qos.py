@@ -9,7 +9,9 @@ RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 Subscriptions use it: volatile, so a restarted node gets no stale history."""
 
 RELIABLE_PUBLISHED = QoSProfile(
-    depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+    depth=RELIABLE.depth,
+    reliability=RELIABLE.reliability,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 """What the graph's reliable publishers offer: :data:`RELIABLE`, plus the last 1000 messages
 kept for a subscriber that asks for them (transient local). The recorder asks: a writer can
