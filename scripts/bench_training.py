@@ -47,13 +47,26 @@ def main() -> int:
     print()
     print(
         "| minibatch | updates/s, the pushing recipe's learner (twin critics, actor every 2nd "
-        "update, binary gate), float32 | per-sample rate [samples/s] |"
+        "update, binary gate, 3-step targets), float32 | per-sample rate [samples/s] "
+        "| bfloat16 autocast (``--bf16-autocast``) | ratio |"
     )
-    print("|---:|---:|---:|")
-    recipe = {"twin_critics": True, "policy_delay": 2, "target_noise": 0.2, "comm_gate": "binary"}
-    for batch in (256, 1024):
+    print("|---:|---:|---:|---:|---:|")
+    # Minibatch 8 is nearly all fixed cost (Python, dispatch, optimiser steps): what a smaller
+    # minibatch or cheaper arithmetic cannot remove.
+    recipe = {
+        "twin_critics": True,
+        "policy_delay": 2,
+        "target_noise": 0.2,
+        "comm_gate": "binary",
+        "n_step": 3,
+    }
+    for batch in (8, 128, 256, 1024):
         rate = update_rate(batch, args.repeats, args.threads, **recipe)
-        print(f"| {batch} | {rate:.1f} | {rate * batch:,.0f} |", flush=True)
+        bf16 = update_rate(batch, args.repeats, args.threads, bf16=True, **recipe)
+        print(
+            f"| {batch} | {rate:.1f} | {rate * batch:,.0f} | {bf16:.1f} | {bf16 / rate:.2f} |",
+            flush=True,
+        )
     runs = (
         [Path(r) for r in args.runs]
         if args.runs is not None

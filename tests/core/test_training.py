@@ -735,6 +735,35 @@ def test_the_actor_step_leaves_the_critics_gradients_to_the_critic_step():
     assert all(p.grad is None for p in without.actor.parameters())
 
 
+def test_bf16_autocast_learns_in_float32_with_bfloat16_products():
+    """``bf16_autocast``: the update's products run in bfloat16 (so its result differs from
+    float32's, and slightly), while the parameters and optimiser state stay float32 and the
+    losses finite."""
+    from et_core.maddpg import MADDPG
+    from et_core.tasks import make_env
+
+    env = make_env(load_task_config("pushing"), 1, comm_mode="event")
+    batch = random_batch(env, 64)
+    learners = []
+    for bf16 in (False, True):
+        torch.manual_seed(0)
+        config = dataclasses.replace(LEARNING, batch_size=64, policy_delay=1, bf16_autocast=bf16)
+        learner = MADDPG(3, env.obs_dim, env.state_dim, env.action_dim, 2, config)
+        before = [p.detach().clone() for p in learner.critic.parameters()]
+        losses = learner.update(batch, torch.Generator().manual_seed(0))
+        assert all(torch.isfinite(torch.tensor(v)) for v in losses.values() if v is not None)
+        assert all(p.dtype == torch.float32 for p in learner.critic.parameters())
+        assert all(p.dtype == torch.float32 for p in learner.actor.parameters())
+        assert any(not torch.equal(p, b) for p, b in zip(learner.critic.parameters(), before))
+        learners.append(learner)
+    fp32, bf16 = learners
+    deltas = [
+        (p - q).abs().max().item()
+        for p, q in zip(fp32.critic.parameters(), bf16.critic.parameters(), strict=True)
+    ]
+    assert 0 < max(deltas) < 1e-2
+
+
 def random_batch(env, size: int) -> dict[str, torch.Tensor]:
     """A replay minibatch of the env's shapes with seeded random contents."""
     generator = torch.Generator().manual_seed(1)

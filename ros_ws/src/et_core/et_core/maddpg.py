@@ -101,6 +101,10 @@ class MADDPGConfig:
     n_step: int = 1
     """Critic targets from n-step returns ``sum_k gamma^k r_{t+k} + gamma^n Q'(s_{t+n})``
     (truncated at the episode's end); 1 is the paper's one-step target."""
+    bf16_autocast: bool = False
+    """Run each update's matrix products under CPU autocast to bfloat16 (parameters, optimiser
+    state, losses and the acting policy stay float32): cheaper updates on a CPU with bfloat16
+    instructions, at bfloat16's 8-bit mantissa in the networks' products during learning."""
 
     def __post_init__(self) -> None:
         if self.comm_gate not in COMM_GATES:
@@ -324,6 +328,12 @@ class MADDPG:
         """One MADDPG update of all agents from a replay minibatch; returns the losses.
 
         ``generator`` draws the target-policy smoothing noise and the gate samples."""
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.config.bf16_autocast):
+            return self._update(batch, generator)
+
+    def _update(
+        self, batch: dict[str, torch.Tensor], generator: torch.Generator | None
+    ) -> dict[str, float | None]:
         cfg, n, k = self.config, self.num_agents, self.control_dim
         obs, next_obs = batch["obs"], batch["next_obs"]
         state = batch["state"].unsqueeze(0).expand(n, -1, -1)

@@ -20,12 +20,11 @@ from et_core.tasks import make_env
 def update_rate(
     batch_size: int, repeats: int, threads: int, bf16: bool = False, **learning
 ) -> float:
-    """Median MADDPG updates/s; ``bf16``: under CPU autocast to bfloat16 (a measured lever,
-    not what the trainer uses: its effect on learning is untested); ``learning``: other
-    MADDPGConfig fields (e.g. the twin critics)."""
+    """Median MADDPG updates/s; ``bf16``: under CPU autocast to bfloat16 (the learner's
+    ``bf16_autocast``); ``learning``: other MADDPGConfig fields (e.g. the twin critics)."""
     torch.set_num_threads(threads)
     env = make_env("pushing", 1)
-    config = MADDPGConfig(batch_size=batch_size, **learning)
+    config = MADDPGConfig(batch_size=batch_size, bf16_autocast=bf16, **learning)
     learner = MADDPG(3, env.obs_dim, env.state_dim, env.action_dim, 2, config)
     buffer = ReplayBuffer(
         50_000,
@@ -39,8 +38,7 @@ def update_rate(
     generator = torch.Generator().manual_seed(0)
 
     def update() -> None:
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-            learner.update(buffer.sample(batch_size, generator), generator)
+        learner.update(buffer.sample(batch_size, generator), generator)
 
     for _ in range(3):
         update()
