@@ -949,6 +949,32 @@ def test_penalty_warmup_ramps_lambda_in_training_only(tmp_path):
     assert trainer.task_config.comm.penalty_lambda == full
 
 
+def test_warm_start_acts_collects_the_first_transitions_with_the_warm_started_policy(tmp_path):
+    """``warm_start_acts``: a warm-started run's first transitions (before ``learning_starts``)
+    are its policy's exploring actions, not uniform random ones; without the flag, or without
+    ``init_from``, they stay uniform random."""
+    source_dir = tmp_path / "source"
+    Trainer(tiny_config(total_episodes=4), source_dir).train(progress=False)
+    init = str(source_dir / "checkpoint.pt")
+    first_actions = {}
+    for name, changes in {
+        "policy": {"init_from": init, "warm_start_acts": True},
+        "random": {"init_from": init},
+        "fresh": {"warm_start_acts": True},
+    }.items():
+        trainer = Trainer(tiny_config(learning_starts=10_000, **changes), tmp_path / name)
+        trainer.warm_start()
+        obs = trainer.env.reset(list(range(4)))  # seed 0: the first batch's episode seeds
+        expected = trainer.learner.act(
+            obs, torch.Generator().manual_seed(trainer.config.seed * 2 + 1), explore=True
+        )
+        trainer.run_batch()
+        stored = trainer.buffer.tensors["actions"][:4]
+        first_actions[name] = stored
+        assert torch.equal(stored, expected) == (name == "policy"), name
+    assert not torch.equal(first_actions["random"], first_actions["policy"])
+
+
 def test_request_logit_init_starts_the_team_informed():
     """request_logit_init sets the initial bias of every c, d output (of the actor and its
     target): with 3.0 about sigmoid(3) = 95% of the requests are sampled on, with the default

@@ -115,6 +115,10 @@ class TrainConfig:
     from its actors and critics (``MADDPG.warm_start``; a curriculum from full communication
     to event-triggered requests). ``{seed}`` in it is replaced by the run's seed, so a recipe
     can name its source run ``runs/<name>-s{seed}/checkpoint.pt``. Empty: fresh networks."""
+    warm_start_acts: bool = False
+    """With ``init_from``: the first ``learning_starts`` transitions come from the warm-started
+    policy with its exploration noise instead of uniform random actions, so the critics' first
+    minibatches show the behaviour they start from rather than a random one."""
     threads: int = 2
     """torch intra-op threads."""
     compile_env: bool = False
@@ -218,7 +222,9 @@ class Trainer:
         pending: deque = deque()  # the last n steps, not yet stored
         done = False
         while not done:
-            if self.buffer.size < cfg.learning_starts:
+            if self.buffer.size < cfg.learning_starts and not (
+                cfg.warm_start_acts and cfg.init_from
+            ):
                 actions = (
                     torch.rand(
                         env.batch_size,
