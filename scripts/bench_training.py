@@ -13,12 +13,23 @@ reached).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
 import torch
+from et_core import train
 from et_core.bench.training import env_rate, run_summary, update_rate
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def recipe_learning(name: str) -> dict:
+    """Recipe ``name``'s MADDPGConfig fields as its training resolves them, less the two this
+    benchmark varies (minibatch and precision)."""
+    learning = dataclasses.asdict(
+        train.build_config(train.parse_args(["--recipe", name, "--out", ""])).maddpg
+    )
+    return {k: v for k, v in learning.items() if k not in ("batch_size", "bf16_autocast")}
 
 
 def main() -> int:
@@ -46,20 +57,14 @@ def main() -> int:
         print(f"| {batch} | {env_rate(batch, args.repeats, args.threads):,.0f} |", flush=True)
     print()
     print(
-        "| minibatch | updates/s, the pushing recipe's learner (twin critics, actor every 2nd "
+        "| minibatch | updates/s, the pushing-high recipe's learner (twin critics, actor every 2nd "
         "update, binary gate, 3-step targets), float32 | per-sample rate [samples/s] "
         "| bfloat16 autocast (``--bf16-autocast``) | ratio |"
     )
     print("|---:|---:|---:|---:|---:|")
     # Minibatch 8 is nearly all fixed cost (Python, dispatch, optimiser steps): what a smaller
     # minibatch or cheaper arithmetic cannot remove.
-    recipe = {
-        "twin_critics": True,
-        "policy_delay": 2,
-        "target_noise": 0.2,
-        "comm_gate": "binary",
-        "n_step": 3,
-    }
+    recipe = recipe_learning("pushing-high")
     for batch in (8, 128, 256, 1024):
         rate = update_rate(batch, args.repeats, args.threads, **recipe)
         bf16 = update_rate(batch, args.repeats, args.threads, bf16=True, **recipe)

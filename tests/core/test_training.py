@@ -965,9 +965,9 @@ def test_warm_start_acts_collects_the_first_transitions_with_the_warm_started_po
         trainer = Trainer(tiny_config(learning_starts=10_000, **changes), tmp_path / name)
         trainer.warm_start()
         obs = trainer.env.reset(list(range(4)))  # seed 0: the first batch's episode seeds
-        expected = trainer.learner.act(
-            obs, torch.Generator().manual_seed(trainer.config.seed * 2 + 1), explore=True
-        )
+        noise = torch.Generator()
+        noise.set_state(trainer.noise_generator.get_state())  # the draws run_batch will make
+        expected = trainer.learner.act(obs, noise, explore=True)
         trainer.run_batch()
         stored = trainer.buffer.tensors["actions"][:4]
         first_actions[name] = stored

@@ -103,8 +103,9 @@ class MADDPGConfig:
     (truncated at the episode's end); 1 is the paper's one-step target."""
     bf16_autocast: bool = False
     """Run each update's matrix products under CPU autocast to bfloat16 (parameters, optimiser
-    state, losses and the acting policy stay float32): cheaper updates on a CPU with bfloat16
-    instructions, at bfloat16's 8-bit mantissa in the networks' products during learning."""
+    state, losses and the acting policy stay float32), at bfloat16's 8-bit mantissa in the
+    networks' products during learning. Whether it is cheaper depends on the CPU: 1.39x at
+    minibatch 256 on one host, 0.78-1.09x on another (docs/benchmarks.md)."""
 
     def __post_init__(self) -> None:
         if self.comm_gate not in COMM_GATES:
