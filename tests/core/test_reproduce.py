@@ -131,15 +131,17 @@ def test_schedule_starts_sources_first_and_longest_budgets_first():
     from et_core.reproduce import expected_wall_s, is_light_neighbour, schedule
 
     names = ["transport-high", "pushing-event-dr", "pushing-none", "pushing-event",
-             "pushing-high", "pushing-high-dr", "pushing-low"]  # fmt: skip
+             "pushing-high", "pushing-high-dr-source", "pushing-high-dr", "pushing-low"]  # fmt: skip
     trials = [{"name": n, "seed": s, "after": warm_start_source(n)} for n in names for s in (1, 0)]
     order = [(t["name"], t["seed"]) for t in schedule(trials)]
     assert order == [
-        ("pushing-high", 1), ("pushing-high", 0), ("pushing-high-dr", 1), ("pushing-high-dr", 0),
+        ("pushing-high", 1), ("pushing-high", 0),
+        ("pushing-high-dr-source", 1), ("pushing-high-dr-source", 0),
         ("transport-high", 1), ("transport-high", 0),
         ("pushing-event-dr", 1), ("pushing-event-dr", 0), ("pushing-event", 1),
         ("pushing-event", 0),
-        ("pushing-none", 1), ("pushing-none", 0), ("pushing-low", 1), ("pushing-low", 0),
+        ("pushing-none", 1), ("pushing-none", 0), ("pushing-high-dr", 1), ("pushing-high-dr", 0),
+        ("pushing-low", 1), ("pushing-low", 0),
     ]  # fmt: skip
     assert expected_wall_s("pushing-none") > expected_wall_s("transport-high") > 0
     assert [n for n in RECIPES if is_light_neighbour(n)] == ["transport-event", "transport-high"]
@@ -248,3 +250,22 @@ def test_a_reproduction_of_part_of_the_set_keeps_the_record_of_the_whole(tmp_pat
     assert json.loads(path.read_text()) == whole
     again = {"policies": ["pushing-high", "pushing-none"], "train_wall_s": 8000.0}
     assert write_record(path, again) and json.loads(path.read_text()) == again
+
+
+def test_a_warm_start_source_is_trained_but_never_shipped(tmp_path):
+    """pushing-high-dr-source is a checkpoint for pushing-event-dr, not a policy: shipping what
+    is trained leaves it out (no policies/pushing-high-dr-source) and records no policy."""
+    run = tmp_path / "runs" / "pushing-high-dr-source-s0" / "policy-best"
+    run.mkdir(parents=True)
+    (run / "policy.json").write_text("{}")  # a trained run's marker; never read when skipped
+    result = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "reproduce.py"), "--ship-only",
+         "--policies", "pushing-high-dr-source", "--seeds", "0",
+         "--runs", str(tmp_path / "runs"), "--policies-dir", str(tmp_path / "policies"),
+         "--no-results"],
+        capture_output=True, text=True, env=os.environ, timeout=120, check=False,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    assert not (tmp_path / "policies" / "pushing-high-dr-source").exists()
+    record = json.loads((tmp_path / "policies" / "reproduce.json").read_text())
+    assert record["policies"] == [] and record["trials"] == 1

@@ -278,6 +278,33 @@ def test_a_warm_start_applies_to_a_fresh_run_only(tmp_path):
         Trainer(config, tmp_path / "again").warm_start()
 
 
+def test_a_shipped_warm_started_policy_records_what_its_source_run_cost(tmp_path):
+    """The source run's updates and minutes are not in a warm-started run's clock; shipping
+    records them (policy.json ``warm_start_source``, seeds.json ``source_*``) and the results
+    page adds them up; a run trained from scratch records none."""
+    from et_core.results.robustness import training_time
+    from et_core.ship import ship
+
+    source_dir, run_dir = tmp_path / "source", tmp_path / "run"
+    Trainer(tiny_config(total_episodes=8), source_dir).train(progress=False)
+    config = tiny_config(total_episodes=4, seed=1, init_from=str(source_dir / "checkpoint.pt"))
+    Trainer(config, run_dir).train(progress=False)
+    source_meta = json.loads((source_dir / "policy" / "policy.json").read_text())
+    assert source_meta["updates"] > 0
+    _, seeds = ship(run_dir, tmp_path / "policies" / "warm", episodes=4, seed_runs=[source_dir])
+    shipped = json.loads((tmp_path / "policies" / "warm" / "policy.json").read_text())
+    assert shipped["warm_start_source"] == {
+        "run": "source", "updates": source_meta["updates"],
+        "wall_time_s": source_meta["wall_time_s"],
+    }  # fmt: skip
+    assert seeds[0]["source_updates"] == source_meta["updates"]
+    assert "source_updates" not in seeds[1]  # the source itself was trained from scratch
+    text = training_time(120.0, {**shipped, "warm_start_source": {**shipped["warm_start_source"],
+                                                                  "wall_time_s": 60.0}})  # fmt: skip
+    assert text.startswith("2.0 min + 1.0 min of the run it starts from (`source`, ")
+    assert text.endswith(" = 3.0 min")
+
+
 def test_checkpoint_of_another_run_is_refused(tmp_path):
     Trainer(tiny_config(total_episodes=4), tmp_path).train(progress=False)
     other = Trainer(tiny_config(seed=1), tmp_path / "other")
@@ -811,14 +838,16 @@ def test_n_step_returns_in_the_buffer(tmp_path):
 
 
 def test_every_recipe_is_a_valid_training_and_later_flags_win():
-    from et_core.recipes import RECIPES
+    from et_core.recipes import RECIPES, SOURCE_RECIPES
     from et_core.train import build_config, parse_args
 
     for name in RECIPES:
         config = build_config(parse_args(["--recipe", name, "--out", "unused"]))
-        # <task>-<mode>, or <task>-<mode>-<variant> for a config variant (pushing-dr).
+        # <task>-<mode>, or <task>-<mode>-<variant> for a config variant (pushing-dr), and
+        # <that>-source for a warm-start source.
         task, *variant = config.task.split("-")
-        assert "-".join([task, config.comm_mode, *variant]) == name
+        policy = name.removesuffix("-source") if name in SOURCE_RECIPES else name
+        assert "-".join([task, config.comm_mode, *variant]) == policy
     pushing = build_config(parse_args(["--recipe", "pushing-event", "--out", "x"]))
     assert pushing.maddpg.comm_gate == "binary" and pushing.maddpg.twin_critics
     assert pushing.num_envs != TrainConfig().num_envs  # the recipe's value, not the default
@@ -1046,21 +1075,34 @@ def test_a_recipe_names_its_warm_start_by_the_runs_seed():
     assert parse_args(["--out", "o"]).init_from == ""
 
 
-def test_the_event_dr_recipe_starts_from_the_high_dr_run_of_its_seed(tmp_path):
-    """pushing-event-dr is warm-started from runs/pushing-high-dr-s<seed>/ (the recipe names
-    its source); reproduce trains sources first and says so when one is missing."""
-    from et_core.recipes import warm_start_source
+def test_the_event_dr_recipe_starts_from_the_high_dr_source_run_of_its_seed(tmp_path):
+    """pushing-event-dr is warm-started from runs/pushing-high-dr-source-s<seed>/ (the recipe
+    names its source: the high-rate -dr recipe ended at validation 0.75, not the shipped
+    pushing-high-dr); reproduce trains sources first, says so when one is missing, and never
+    ships a source."""
+    from et_core.recipes import SOURCE_RECIPES, warm_start_source
     from et_core.reproduce import warm_start_args
     from et_core.train import build_config, parse_args
 
-    assert warm_start_source("pushing-event-dr") == "pushing-high-dr"
+    assert warm_start_source("pushing-event-dr") == "pushing-high-dr-source"
     assert warm_start_source("pushing-event") == "pushing-high"
     assert warm_start_source("pushing-high-dr") is None
+    assert SOURCE_RECIPES == ("pushing-high-dr-source",)
     config = build_config(parse_args(["--recipe", "pushing-event-dr", "--seed", "1", "--out", "x"]))
-    assert config.init_from == "runs/pushing-high-dr-s1/checkpoint.pt"
+    assert config.init_from == "runs/pushing-high-dr-source-s1/checkpoint.pt"
     assert config.maddpg.never_request_self and config.maddpg.request_logit_init == 3.0
+    assert config.warm_start_acts and config.maddpg.bf16_autocast
+    assert config.task_overrides == {"comm.penalty_lambda": 0.03}
+    assert (config.stop_at_success, config.stop_at_comm_cost) == (0.95, 400.0)
+    source = build_config(parse_args(["--recipe", "pushing-high-dr-source", "--out", "x"]))
+    shipped = build_config(parse_args(["--recipe", "pushing-high-dr", "--out", "x"]))
+    assert source.stop_at_success == 0.75 and source.maddpg.bf16_autocast
+    assert shipped.stop_at_success == 0.0 and not shipped.maddpg.bf16_autocast
+    # Apart from its stop, precision and validation cadence the source is the shipped recipe.
+    assert dataclasses.replace(source.maddpg, bf16_autocast=False) == shipped.maddpg
+    assert source.total_episodes == shipped.total_episodes and source.num_envs == shipped.num_envs
     args = warm_start_args(tmp_path, "pushing-event-dr", 2, {})
-    assert args == ["--init-from", str(tmp_path / "pushing-high-dr-s2" / "checkpoint.pt")]
+    assert args == ["--init-from", str(tmp_path / "pushing-high-dr-source-s2" / "checkpoint.pt")]
     assert warm_start_args(tmp_path, "pushing-high-dr", 2, {}) == []
     result = subprocess.run(
         [sys.executable, "-m", "et_core.reproduce", "--policies", "pushing-event-dr",
@@ -1068,7 +1110,7 @@ def test_the_event_dr_recipe_starts_from_the_high_dr_run_of_its_seed(tmp_path):
         capture_output=True, text=True, timeout=120, check=False,
     )  # fmt: skip
     assert result.returncode == 2, result.stderr
-    assert "add pushing-high-dr to --policies" in result.stderr
+    assert "add pushing-high-dr-source to --policies" in result.stderr
 
 
 def test_a_run_without_a_validation_success_gives_up_and_stays_ended_when_resumed(tmp_path):

@@ -64,19 +64,46 @@ _TRANSPORT = [
 ]  # fmt: skip
 
 # Pushing with domain randomization (issue 9, config pushing-dr): the fixed-schedule recipe
-# (64 parallel episodes, replay ratio 16, at most 30 minutes of one core). The event policy
-# learns its request cost exactly (``--exact-request-cost``), never asks for its own fields, and
-# starts from the high-rate run of its seed (``--init-from``: its actors' control and critics,
-# every request on at first, ``--request-logit-init 3``): trained from scratch it settled for
-# two robots pushing and one idle (success 0.65 on pushing-dr), warm-started it learns to
-# find out who failed (docs/experiments.md, session 7). So pushing-event-dr needs
-# runs/pushing-high-dr-s<seed>/ first: 30 + 30 minutes of one core.
+# (64 parallel episodes, replay ratio 16, at most 30 minutes of one core). The shipped
+# pushing-high-dr is this recipe's full run.
 _PUSHING_DR = [*_PUSHING_FIXED, "--max-wall-s", "1800"]
+
+# The event policy does not start from that full run but from a shorter one of its own,
+# pushing-high-dr-source (a warm-start source: a checkpoint, never a shipped policy): the same
+# recipe with bfloat16 products (``--bf16-autocast``, 1.09x the updates/s in training),
+# validated every 640 episodes and ended at its first validation success >= 0.75 (seed 0 got
+# there at 92.8k updates, 10,240 episodes). Trained from scratch the event policy settled for
+# two robots pushing and one idle (success 0.65 on pushing-dr); warm-started it learns to find
+# out who failed (session 7), and from a 0.75 source as well as from a 0.91 one (session 18).
+_HIGH_DR_SOURCE = [
+    *_PUSHING_DR, "--bf16-autocast", "--eval-every", "640", "--stop-at-success", "0.75",
+]  # fmt: skip
+
+EVENT_DR_PENALTY_LAMBDA = 0.03
+"""eq. (5)'s lambda of the pushing-event-dr recipe (the task YAML keeps the paper's 0.01)."""
+# The event policy learns its request cost exactly (``--exact-request-cost``), never asks for
+# its own fields, and starts from its seed's source with every request on
+# (``--request-logit-init 3``). Its first 51,200 transitions are collected by the warm-started
+# policy (``--warm-start-acts``): collected with uniform random actions, as for a fresh run,
+# they taught the critics a random team's values and validation success fell from the
+# source's 0.78 to 0.01 within 3k updates, then took ~80k to come back (session 18). lambda
+# rises from 0 over the first 2,560 episodes (``--penalty-warmup-episodes``) to 0.03: at 0.01
+# seed 0 needed as many updates to reach 0.95 and stayed at C 489; at 0.03 it reached
+# validation 0.98 at C 125. The run ends at the best validated weights with success >= 0.95
+# and C <= 400 (the issue's targets), shipped by eq. (5)'s return (``--select-by return``).
+# Needs runs/pushing-high-dr-source-s<seed>/ first.
 _EVENT_DR_WARM_START = [
     "--exact-request-cost",
     "--never-request-self",
     "--request-logit-init", "3",
-    "--init-from", "runs/pushing-high-dr-s{seed}/checkpoint.pt",
+    "--init-from", "runs/pushing-high-dr-source-s{seed}/checkpoint.pt",
+    "--warm-start-acts",
+    "--bf16-autocast",
+    "--eval-every", "640",
+    "--select-by", "return",
+    "--task-overrides", json.dumps({"comm.penalty_lambda": EVENT_DR_PENALTY_LAMBDA}),
+    "--penalty-warmup-episodes", "2560",
+    "--stop-at-success", "0.95", "--stop-at-comm-cost", "400",
 ]  # fmt: skip
 
 # Pushing, event-triggered (Tables III, IV): the fast recipe, warm-started from the high-rate
@@ -147,8 +174,14 @@ RECIPES: dict[str, list[str]] = {
     "pushing-event-dr": ["--task", "pushing-dr", "--comm-mode", "event", *_PUSHING_DR,
                          *_EVENT_DR_WARM_START],
     "pushing-high-dr": ["--task", "pushing-dr", "--comm-mode", "high", *_PUSHING_DR],
+    "pushing-high-dr-source": ["--task", "pushing-dr", "--comm-mode", "high", *_HIGH_DR_SOURCE],
 }  # fmt: skip
-"""Policy name -> ``et_core.train`` flags (the shipped policies' names)."""
+"""Recipe name -> ``et_core.train`` flags: the shipped policies' names, and the warm-start
+sources (``SOURCE_RECIPES``)."""
+
+SOURCE_RECIPES = ("pushing-high-dr-source",)
+"""Recipes that train only a warm-start source for another recipe (its checkpoint), never a
+shipped policy: ``<policy>-source``."""
 
 
 def recipe_args(name: str) -> list[str]:

@@ -41,7 +41,7 @@ import time
 from pathlib import Path
 from typing import Any, Self
 
-from et_core.recipes import RECIPES, warm_start_source
+from et_core.recipes import RECIPES, SOURCE_RECIPES, warm_start_source
 
 NETNS_ENV = "ET_REPRODUCE_NETNS"
 """Set (to 1) in the re-executed process that runs inside the loopback-only namespace."""
@@ -346,6 +346,7 @@ def write_record(path: Path, record: dict[str, Any]) -> bool:
                 file=sys.stderr,
             )
             return False
+    path.parent.mkdir(parents=True, exist_ok=True)  # nothing shipped yet: only sources trained
     path.write_text(json.dumps(record, indent=2) + "\n")
     return True
 
@@ -361,7 +362,10 @@ def ship_all(
     ``root``'s ``scripts/ship_policy.py``, write ``reproduce.json`` and regenerate the results
     page (``scripts/make_results.py``)."""
     ship_start = time.perf_counter()
-    names = [n for n in args.policies if any(t["name"] == n for t in trials)]
+    # A warm-start source (pushing-high-dr-source) is a checkpoint for another run, not a policy.
+    names = [
+        n for n in args.policies if n not in SOURCE_RECIPES and any(t["name"] == n for t in trials)
+    ]
     for name in names:
         run_dirs = [Path(t["out"]) for t in trials if t["name"] == name]
         best = best_on_validation(run_dirs)

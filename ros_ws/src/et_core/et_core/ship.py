@@ -63,6 +63,22 @@ def exact_control_bounds_file(directory: Path) -> None:
     path.write_text(json.dumps(metadata, indent=2) + "\n")
 
 
+def warm_start_source(train_config: dict[str, Any]) -> dict[str, Any]:
+    """How the run that a warm-started run started from (``--init-from``) was trained, from
+    that run's final ``policy/policy.json`` beside the checkpoint: ``{"run", "updates",
+    "wall_time_s"}`` (its time is not in the warm-started run's clock, but it is part of what
+    the policy cost); {} for a run trained from scratch or a source not on this machine."""
+    init_from = train_config.get("init_from")
+    if not init_from:
+        return {}
+    path = Path(init_from).parent / "policy" / "policy.json"
+    if not path.exists():
+        return {}
+    meta = json.loads(path.read_text())
+    return {"run": Path(init_from).parent.name, "updates": meta["updates"],
+            "wall_time_s": meta["wall_time_s"]}  # fmt: skip
+
+
 def how_it_ended(run: Path) -> dict[str, Any]:
     """How training run ``run`` ended, from its final ``policy/policy.json``: its updates, its
     trainer's wall time and why it stopped; {} where there is none (a policy re-evaluated in
@@ -88,11 +104,14 @@ def how_it_ended(run: Path) -> dict[str, Any]:
         ended = "episode budget"
     else:
         ended = "wall-time budget"
+    source = warm_start_source(train)
     return {
         "training_updates": meta["updates"],
         "training_wall_s": meta["wall_time_s"],
         "ended": ended,
-    }
+        **({"source_updates": source["updates"], "source_wall_s": source["wall_time_s"]}
+           if source else {}),
+    }  # fmt: skip
 
 
 def ship(
@@ -133,6 +152,8 @@ def ship(
     metadata["regression"] = dataclasses.asdict(regression)
     if shipped_from is not None:
         metadata["shipped_from"] = shipped_from
+    if source_run := warm_start_source(metadata.get("train_config") or {}):
+        metadata["warm_start_source"] = source_run
     (target / "policy.json").write_text(json.dumps(metadata, indent=2) + "\n")
     export_runtime(target)  # the torch-free runtime a robot loads, from the shipped weights
     seeds = []

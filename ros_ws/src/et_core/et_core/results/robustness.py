@@ -112,5 +112,12 @@ def training_time(wall_s: object, meta: dict) -> str:
     if not isinstance(wall_s, (int, float)):
         return ""
     text = f"{wall_s / 60:.1f} min"
+    recorded = meta.get("warm_start_source")
+    if recorded:  # recorded at shipping (et_core.ship.warm_start_source)
+        total_min = (wall_s + recorded["wall_time_s"]) / 60
+        return (
+            f"{text} + {recorded['wall_time_s'] / 60:.1f} min of the run it starts from "
+            f"(`{recorded['run']}`, {recorded['updates']:,} updates) = {total_min:.1f} min"
+        )
     source = (meta.get("train_config") or {}).get("init_from")
     return f"{text} + the run it starts from (`{source}`)" if source else text
