@@ -119,6 +119,23 @@ def test_shipping_another_seed_replaces_the_seed_logs(tiny_runs, tmp_path):
     assert not (target / "seeds.json").exists() and not list(target.glob("log-s*.csv"))
 
 
+def test_a_shipment_names_its_run_relative_to_the_repository(tiny_runs, tmp_path, monkeypatch):
+    """shipped_from is relative to where the shipment runs (the repository) when the run lies
+    inside it, so a committed policy.json names no machine's directories; a run elsewhere keeps
+    its path."""
+    from et_core.ship import ship
+
+    run = tiny_runs["transport-event-s0"]
+    monkeypatch.chdir(run.parent.parent)
+    ship(run, tmp_path / "inside", episodes=4)
+    meta = json.loads((tmp_path / "inside" / "policy.json").read_text())
+    assert meta["shipped_from"] == f"{run.parent.name}/transport-event-s0/policy-best"
+    monkeypatch.chdir(tmp_path)
+    ship(run, tmp_path / "outside", episodes=4)
+    meta = json.loads((tmp_path / "outside" / "policy.json").read_text())
+    assert meta["shipped_from"] == str(run / "policy-best")
+
+
 def test_a_run_without_a_policy_is_refused_before_the_shipment_changes(tiny_runs, tmp_path, capsys):
     """An unfinished run among the seeds (an interrupted reproduction once shipped one): one
     line naming the missing file, exit 2, and the shipped policy's files untouched."""

@@ -44,6 +44,15 @@ def policy_source(run: Path, final: bool) -> Path:
     return run / "policy"
 
 
+def repository_path(path: Path) -> str:
+    """``path`` relative to the current directory (the repository, where a shipment runs) when
+    it lies inside it, else as given: a shipped policy.json names no machine's directories."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
 def exact_control_bounds(metadata: dict) -> None:
     """Trainers before 2026-12-15 wrote the control bounds rounded to float32 (0.2000000030 for
     0.2); write the task's exact bounds, which load_policy checks for equality."""
@@ -141,7 +150,7 @@ def ship(
         for name in ("actor.pt", "policy.json"):
             shutil.copy2(source / name, target / name)
         shutil.copy2(run / "log.csv", target / "log.csv")
-        shipped_from = str(source)
+        shipped_from = repository_path(source)
     exact_control_bounds_file(target)  # on disk: load_policy below reads the file
     metadata = json.loads((target / "policy.json").read_text())
     config = config_from_dict(metadata["task_config"])
