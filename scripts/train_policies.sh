@@ -3,7 +3,8 @@
 # ros_ws/src/et_core/et_core/recipes.py. Extra flags override the recipe's.
 # Usage: bash scripts/train_policies.sh <name> [seed] [flags]   e.g.  bash scripts/train_policies.sh pushing-event 0
 # Each run writes runs/<name>-s<seed>/ (log.csv, checkpoint.pt, policy/); --resume continues one.
-# All six names x three seeds, evaluated and shipped: python scripts/reproduce.py
+# Every recipe x three seeds, evaluated and shipped (a -source recipe is trained, never shipped):
+# python scripts/reproduce.py
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # shellcheck source=/dev/null

@@ -2,8 +2,10 @@
 
     python -m et_core.train --recipe pushing-event --seed 0 --out runs/pushing-event-s0
 
-A recipe is the list of ``et_core.train`` flags for one policy name (``<task>-<comm mode>``);
-flags given after it on the command line override it. ``scripts/train_policies.sh`` and
+A recipe is the list of ``et_core.train`` flags for one policy name (``<task>-<comm mode>``,
+or ``<task>-<comm mode>-<variant>`` for a config variant), or for a warm-start source that is
+never shipped (``<policy>-source``, ``SOURCE_RECIPES``); flags given after it on the command
+line override it. ``scripts/train_policies.sh`` and
 ``scripts/reproduce.py`` (Ray Tune) both train from here, so there is one source per recipe.
 Every value not named here is the dataclass default (``TrainConfig``, ``MADDPGConfig``) or the
 task's (``train.task_defaults``).
