@@ -181,9 +181,9 @@ RECIPES: dict[str, list[str]] = {
 """Recipe name -> ``et_core.train`` flags: the shipped policies' names, and the warm-start
 sources (``SOURCE_RECIPES``)."""
 
-SOURCE_RECIPES = ("pushing-high-dr-source",)
+SOURCE_RECIPES = tuple(name for name in RECIPES if name.endswith("-source"))
 """Recipes that train only a warm-start source for another recipe (its checkpoint), never a
-shipped policy: ``<policy>-source``."""
+shipped policy: those named ``<policy>-source``."""
 
 
 def recipe_args(name: str) -> list[str]:

@@ -72,7 +72,7 @@ def exact_control_bounds_file(directory: Path) -> None:
     path.write_text(json.dumps(metadata, indent=2) + "\n")
 
 
-def warm_start_source(train_config: dict[str, Any]) -> dict[str, Any]:
+def source_run_record(train_config: dict[str, Any]) -> dict[str, Any]:
     """How the run that a warm-started run started from (``--init-from``) was trained, from
     that run's final ``policy/policy.json`` beside the checkpoint: ``{"run", "updates",
     "wall_time_s"}`` (its time is not in the warm-started run's clock, but it is part of what
@@ -113,7 +113,7 @@ def how_it_ended(run: Path) -> dict[str, Any]:
         ended = "episode budget"
     else:
         ended = "wall-time budget"
-    source = warm_start_source(train)
+    source = source_run_record(train)
     return {
         "training_updates": meta["updates"],
         "training_wall_s": meta["wall_time_s"],
@@ -161,7 +161,7 @@ def ship(
     metadata["regression"] = dataclasses.asdict(regression)
     if shipped_from is not None:
         metadata["shipped_from"] = shipped_from
-    if source_run := warm_start_source(metadata.get("train_config") or {}):
+    if source_run := source_run_record(metadata.get("train_config") or {}):
         metadata["warm_start_source"] = source_run
     (target / "policy.json").write_text(json.dumps(metadata, indent=2) + "\n")
     export_runtime(target)  # the torch-free runtime a robot loads, from the shipped weights

@@ -113,7 +113,7 @@ def training_time(wall_s: object, meta: dict) -> str:
         return ""
     text = f"{wall_s / 60:.1f} min"
     recorded = meta.get("warm_start_source")
-    if recorded:  # recorded at shipping (et_core.ship.warm_start_source)
+    if recorded:  # recorded at shipping (et_core.ship.source_run_record)
         total_min = (wall_s + recorded["wall_time_s"]) / 60
         return (
             f"{text} + {recorded['wall_time_s'] / 60:.1f} min of the run it starts from "
