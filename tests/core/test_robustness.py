@@ -86,3 +86,32 @@ def test_timeline_flag_prints_one_row_per_case(capsys):
     lines = capsys.readouterr().out.strip().splitlines()
     assert rc == 0 and len(lines) == 3
     assert lines[1].startswith("paper") and lines[2].startswith("no failure")
+
+
+def test_failure_response_pairs_each_failure_with_the_same_seeds_without_it():
+    """The two runs share every receive mask up to the failure, so the difference is the
+    failure's doing; high asks for all 54 fields every step whether or not a robot fails."""
+    case = next(c for c in robustness.CASES if c.name == "robot 2 fails")
+    r = robustness.failure_response(HIGH, case, episodes=3)
+    assert r.identical_before
+    assert (r.failed_robot, r.failure_time_s, r.window_s) == (1, 5.0, 2.5)
+    assert r.fields_with_failure == pytest.approx(10 * 54.0)
+    assert r.fields_without_failure == pytest.approx(10 * 54.0)
+    assert r.difference == 0.0 and r.difference_ci95 == (0.0, 0.0)
+    # Robots 1 and 3 each receive robot 2's 6 fields on each of the 10 steps.
+    assert r.about_failed_with == pytest.approx(2 * 6 * 10.0)
+
+
+def test_failure_response_of_an_event_policy_counts_what_changed(capsys):
+    event = str(POLICIES / "pushing-event")
+    case = next(c for c in robustness.CASES if c.name == "failure early")
+    r = robustness.failure_response(event, case, episodes=6)
+    assert r.identical_before
+    lo, hi = r.difference_ci95
+    assert lo <= r.difference <= hi
+    assert 0.0 <= r.fields_with_failure <= 10 * 54 and 0.0 <= r.about_failed_with <= 120
+    rc = robustness.main([event, "--failure-response", "--episodes", "2", "--cases", "paper"])
+    out = capsys.readouterr().out
+    assert rc == 0 and "| paper (robot 1 at 5 s) |" in out
+    rc = robustness.main([event, "--failure-response", "--cases", "no failure"])
+    assert rc == 2 and "needs a case with a failure" in capsys.readouterr().err

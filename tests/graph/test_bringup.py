@@ -76,7 +76,7 @@ def test_the_orchestrator_starts_exactly_the_plan(tmp_path):
     for spec in specs:
         assert started[spec.process][1:] == bringup.ros_args(spec)
     agent = started["agent_1"]
-    for arg in ("__node:=et_agent_robot_1", "request_budget_s:=0.05"):
+    for arg in ("__node:=et_agent_robot_1", "request_budget_s:=0.1"):
         assert arg in agent
     assert not any("use_sim_time" in arg for arg in agent)  # it stamps nothing of its own
     assert "use_sim_time:=true" in started["server"]  # the future-stamp check's time base

@@ -73,7 +73,7 @@ def test_preflight_refuses_a_wrong_team_and_a_missing_body(tmp_path):
 
 def test_robot_mode_drives_the_stand_in_rig_to_success(tmp_path):
     # The rig reproduces the paper's experiment: robot 1 stops 5 s into the episode. Robot mode
-    # runs in real time, so answer timing (a 50 ms budget on a shared 2-core machine) makes each
+    # runs in real time, so answer timing (a 0.1 s budget on a shared 2-core machine) makes each
     # run a slightly different episode: a second solved seed gets one more try.
     distances = []
     for attempt, seed in enumerate(solved_seeds(ROBUST_POLICY, count=2)):

@@ -32,7 +32,14 @@ from rclpy.qos import qos_profile_sensor_data
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
-from et_agent.agent_logic import AgentLogic, Answer, BroadcastKind, PendingStep, StepCycle
+from et_agent.agent_logic import (
+    REALTIME_REQUEST_BUDGET_S,
+    AgentLogic,
+    Answer,
+    BroadcastKind,
+    PendingStep,
+    StepCycle,
+)
 from et_agent.safety import LatchFile, SafetyConfig, SafetyLayer
 
 # Every parameter, described (et_ros.params): read once at start-up, so all are read-only;
@@ -89,7 +96,7 @@ class AgentNode(Node):
         super().__init__(name, namespace=namespace, parameter_overrides=overrides or [])
         p = described(self, PARAMETERS)
         self.index = int(p("agent_index", 0).value)
-        self.cycle = StepCycle(float(p("request_budget_s", 0.05).value))
+        self.cycle = StepCycle(float(p("request_budget_s", REALTIME_REQUEST_BUDGET_S).value))
         self.config = load_task_config(p("task", "pushing").value)
         policy_dir = p("policy", "").value
         if not policy_dir:

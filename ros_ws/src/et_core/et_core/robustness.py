@@ -98,6 +98,9 @@ def _cases() -> tuple[Case, ...]:
 CASES: tuple[Case, ...] = _cases()
 """The suite, in the order it is printed."""
 
+FAILURE_CASES = ("paper", "robot 2 fails", "robot 3 fails", "failure early", "failure late")
+"""The cases that move the failure: ``--failure-response``'s default."""
+
 
 def case_config(case: Case) -> PushingConfig:
     """The task config of ``case``."""
@@ -149,6 +152,117 @@ def comm_timeline(
     return [sum(per_step[i : i + steps]) for i in range(0, len(per_step), steps)]
 
 
+@dataclass(frozen=True)
+class FailureResponse:
+    """Does a failure make the team ask more? One failure case against the same seeds with no
+    robot failing: the episodes are identical up to the failure, so what differs after it is
+    the failure's doing (Fig. 8's claim, measured without the clock as a confounder)."""
+
+    case: str
+    failed_robot: int
+    """Index of the failing robot (0 is the paper's robot 1)."""
+    failure_time_s: float
+    window_s: float
+    """Length of the window that starts at the failure [s]."""
+    episodes: int
+    fields_with_failure: float
+    """Fields received in the window, mean per episode, with the failure."""
+    fields_without_failure: float
+    """The same, same seeds and window, with no robot failing."""
+    difference_ci95: tuple[float, float]
+    """95% interval of the mean per-episode difference (with - without; normal approximation)."""
+    about_failed_with: float
+    """Fields about the failing robot received by its teammates in the window, per episode."""
+    about_failed_without: float
+    identical_before: bool
+    """Whether every receive mask up to the failure's step matched in the two runs."""
+
+    @property
+    def difference(self) -> float:
+        return self.fields_with_failure - self.fields_without_failure
+
+
+def failure_response(
+    policy_dir: str,
+    case: Case,
+    episodes: int = 200,
+    window_s: float = 2.5,
+    seed_base: int = EVAL_SEED_BASE,
+) -> FailureResponse:
+    """Fields received in the ``window_s`` after ``case``'s failure, against the same seeds of
+    ``case`` with ``failure.enabled`` off; a ValueError if ``case`` has no failure."""
+    import torch
+
+    from et_core.policy import load_policy
+    from et_core.rollout import run_episodes
+    from et_core.tasks import make_env
+    from et_core.tasks.pushing.randomization import failure_step_of
+
+    config = case_config(case)
+    if not config.failure.enabled or config.randomization.failure_probabilities:
+        raise ValueError(f"case {case.name!r} has no fixed failure to respond to")
+    healthy = load_task_config(BASE_CONFIG, {**case.overrides, "failure.enabled": False})
+    period = config.timing.control_period_s
+    first = failure_step_of(config.failure.time_s, period)
+    last = min(first + max(1, round(window_s / period)), config.timing.episode_steps)
+    seeds = [seed_base + k for k in range(episodes)]
+    masks = []
+    for task in (config, healthy):
+        policy = load_policy(policy_dir, task)
+        env = make_env(task, episodes, comm_mode=policy.comm_mode, dtype=torch.float64)
+        masks.append(torch.stack(run_episodes(env, policy, seeds, record=True).masks, dim=1))
+    broken, fine = masks  # (B, T, N, N, L) each: receiver, source, field
+    robot = config.failure.robot
+    teammates = [i for i in range(broken.shape[2]) if i != robot]
+
+    def in_window(mask: torch.Tensor) -> torch.Tensor:
+        return mask[:, first:last].flatten(2).sum(2).sum(1).double()  # (B,)
+
+    def about_failed(mask: torch.Tensor) -> float:
+        return float(mask[:, first:last, teammates, robot].sum() / episodes)
+
+    with_failure, without = in_window(broken), in_window(fine)
+    diff = with_failure - without
+    half = 1.96 * float(diff.std()) / episodes**0.5 if episodes > 1 else float("nan")
+    return FailureResponse(
+        case=case.name,
+        failed_robot=robot,
+        failure_time_s=config.failure.time_s,
+        window_s=(last - first) * period,
+        episodes=episodes,
+        fields_with_failure=float(with_failure.mean()),
+        fields_without_failure=float(without.mean()),
+        difference_ci95=(float(diff.mean()) - half, float(diff.mean()) + half),
+        about_failed_with=about_failed(broken),
+        about_failed_without=about_failed(fine),
+        identical_before=bool(torch.equal(broken[:, : first + 1], fine[:, : first + 1])),
+    )
+
+
+def format_failure_responses(policy_dir: str, responses: list[FailureResponse]) -> str:
+    """A Markdown table of one policy's failure responses."""
+    window = responses[0].window_s if responses else 0.0
+    lines = [
+        f"### {policy_dir}: fields received in the {window:g} s after the failure, per episode",
+        "",
+        (
+            "| case | with the failure | same seeds, no failure | difference [95% CI] "
+            "| about the failing robot: with / without |"
+        ),
+        "|---|---:|---:|---|---|",
+    ]
+    for r in responses:
+        lo, hi = r.difference_ci95
+        lines.append(
+            f"| {r.case} (robot {r.failed_robot + 1} at {r.failure_time_s:g} s) "
+            f"| {r.fields_with_failure:.1f} | {r.fields_without_failure:.1f} "
+            f"| {r.difference:+.1f} [{lo:+.1f}, {hi:+.1f}] "
+            f"| {r.about_failed_with:.1f} / {r.about_failed_without:.1f} |"
+            + ("" if r.identical_before else " (the runs differed before the failure)")
+        )
+    return "\n".join(lines)
+
+
 def format_table(policy_dir: str, results: Mapping[str, EvalResult]) -> str:
     """A Markdown table of one policy's suite results."""
     lines = [
@@ -180,6 +294,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="instead: fields received per 2.5 s of the episode, per case (Fig. 8's question)",
     )
+    parser.add_argument(
+        "--failure-response",
+        action="store_true",
+        help="instead: fields received in the 2.5 s after each failure case's failure, against "
+        "the same seeds with no failure (does a failure make the team ask?)",
+    )
     args = parser.parse_args(argv)
     if args.list:
         for case in CASES:
@@ -200,6 +320,25 @@ def main(argv: list[str] | None = None) -> int:
     if args.episodes < 1:
         print("et_core.robustness: --episodes must be >= 1", file=sys.stderr)
         return 2
+    if args.failure_response:
+        if not args.cases:
+            cases = tuple(c for c in CASES if c.name in FAILURE_CASES)
+        failing = [c for c in cases if case_config(c).failure.enabled]
+        if not failing:
+            print(
+                "et_core.robustness: --failure-response needs a case with a failure",
+                file=sys.stderr,
+            )
+            return 2
+        for policy_dir in args.policies:
+            try:
+                responses = [failure_response(policy_dir, c, args.episodes) for c in failing]
+            except (ConfigError, FileNotFoundError, ValueError) as error:
+                print(f"et_core.robustness: {policy_dir}: {error}", file=sys.stderr)
+                return 2
+            print(format_failure_responses(policy_dir, responses), flush=True)
+            print()
+        return 0
     if args.timeline:
         for policy_dir in args.policies:
             print(f"### {policy_dir}: fields received per 2.5 s ({args.episodes} episodes)")

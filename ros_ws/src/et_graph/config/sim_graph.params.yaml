@@ -5,7 +5,7 @@
 # arguments. A robot's agent is keyed by its node name, e.g.
 #   et_agent_robot_0:
 #     ros__parameters:
-#       request_budget_s: 0.05
+#       request_budget_s: 0.1
 # Every parameter and its range: `ros2 param describe <node> <name>`, or the PARAMETERS table in
 # each node's module.
 et_sim:

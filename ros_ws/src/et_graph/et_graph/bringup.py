@@ -13,11 +13,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from et_agent.agent_logic import REALTIME_REQUEST_BUDGET_S
 from et_core.names import agent_node_name
 
-REQUEST_BUDGET_S = {"lockstep": 1.0, "realtime": 0.05}
+REQUEST_BUDGET_S = {"lockstep": 1.0, "realtime": REALTIME_REQUEST_BUDGET_S}
 """How long an agent waits for its field answers, by mode: a decision must fit the 0.25 s period
-in real time; in lockstep the simulator waits for the agents anyway."""
+in real time (et_agent.agent_logic); in lockstep the simulator waits for the agents anyway."""
 
 STALE_BROADCAST_S = 0.5
 """Real time: an agent stops its robot when no broadcast came for this long [s]."""

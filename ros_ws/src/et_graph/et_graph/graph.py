@@ -145,7 +145,7 @@ class GraphOptions:
     """Agent nodes per process (one executor); >1 keeps large graphs' process count modest."""
     request_budget_s: float | None = None
     """How long an agent waits for its field answer before acting on what it holds [s]. None:
-    0.05 in real time (a decision must fit the 0.25 s period), 1.0 in lockstep (the simulator
+    0.1 in real time (a decision must fit the 0.25 s period), 1.0 in lockstep (the simulator
     waits for every agent, so a loaded machine must not change the episode)."""
     pose_reliability: str = field(
         default=DEFAULT_POSE_RELIABILITY, metadata={"choices": POSE_RELIABILITY_CHOICES}

@@ -12,7 +12,14 @@ from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import METADATA_FILE, PolicyError
 from et_core.results.collect import DR_NAMES, ROBUSTNESS_NAMES, Log, evaluate_dir, read_seeds_json
 from et_core.results.format import fmt_cost, fmt_rate, rel, table
-from et_core.robustness import CASES, case_config, run_suite
+from et_core.robustness import (
+    CASES,
+    FAILURE_CASES,
+    case_config,
+    failure_response,
+    format_failure_responses,
+    run_suite,
+)
 
 
 def robustness_section(
@@ -84,6 +91,24 @@ def robustness_section(
             *table(["policy", "success", "mean E", "mean C", "training time", "every seed"], rows),
             "",
         ]
+    event_names = [n for n in ("pushing-event", "pushing-event-dr") if n in results]
+    if event_names:
+        lines += [
+            (
+                "Does a failure make the team ask? `python -m et_core.robustness "
+                f"policies/<name> --failure-response --episodes {episodes}`: the fields "
+                "received in the 2.5 s after each case's failure, against the same seeds with no "
+                "robot failing (the two runs are identical up to the failure, so the difference "
+                "is the failure's doing, not the episode's clock)."
+            ),
+            "",
+        ]
+        for name in event_names:
+            log(f"failure response of {name} ({episodes} episodes per case)")
+            cases = [c for c in CASES if c.name in FAILURE_CASES]
+            responses = [failure_response(str(policies_dir / name), c, episodes) for c in cases]
+            table_lines = format_failure_responses(f"`{name}`", responses).splitlines()
+            lines += [table_lines[0].replace("### ", "- "), "", *table_lines[2:], ""]
     if "pushing-event-dr" in results:
         robot_2 = next(c for c in CASES if c.name == "robot 2 fails")
         log("topology of pushing-event-dr with robot 2 failing")
