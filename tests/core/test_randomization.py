@@ -183,7 +183,7 @@ def test_measurements_are_noisy_and_late_but_the_truth_is_not(dr):
     assert not torch.allclose(b, env.broadcast())
 
 
-def test_lost_answers_read_masked_but_are_charged(dr):
+def test_lost_answers_read_masked_and_are_not_charged(dr):
     config = load_task_config(
         "pushing",
         {"randomization.answer_loss_probability": 0.3},
@@ -196,8 +196,17 @@ def test_lost_answers_read_masked_but_are_charged(dr):
     requested, held = env.requested_mask, env.held_mask
     assert requested.all()  # high: everything is requested
     assert (held == requested).float().mean().item() == pytest.approx(0.7, abs=0.05)
-    # C counts requests: high's full 3 * 3 * 6 fields per step, lost or not.
-    assert torch.all(env.episode_comm_cost == 10 * 54)
+    # C counts what arrived: high requests all 3 * 3 * 6 fields per step, the lost ones are
+    # not charged (10 steps: the observations of steps 0-9).
+    assert torch.all(env.episode_comm_cost < 10 * 54)
+    assert env.episode_comm_cost.double().mean().item() == pytest.approx(0.7 * 540, rel=0.06)
+    # Exactly the fields held, step by step.
+    env.reset(list(SEEDS[:16]))
+    charged = 0
+    for _ in range(10):
+        charged = charged + env.held_mask.flatten(1).sum(1)
+        env.step(actions)
+    assert torch.equal(env.episode_comm_cost, charged)
     obs = env.observe()
     received = obs[..., 8 + 8 :].reshape(16, 3, 3, 8)
     assert (received == -1.0).any()

@@ -228,9 +228,11 @@ class TaskEnv:
         u = self.applied_input(self.clamp_control(actions[..., : self.control_dim]))
         self._advance(u)
         self.last_input = u
-        # C counts what was requested for the observation of the step just taken (eq. 10),
-        # received or lost on the way.
-        self.episode_comm_cost += step_cost(self.requested_mask)
+        # C counts the fields received for the observation of the step just taken (eq. 10's
+        # zeta): an answer lost on the way is not charged (issue 9), as the graph's server
+        # charges only what it returns. Its request still costs in the reward (eq. 5 prices
+        # the communication inputs c, d).
+        self.episode_comm_cost += step_cost(self.held_mask)
         self.step_count += 1
         distance = torch.linalg.vector_norm(self.goal() - self.payload_position(), dim=-1)
         self.episode_performance -= distance

@@ -171,7 +171,8 @@ class RandomizationConfig:
     robot applied are its own and never late."""
     answer_loss_probability: float = 0.0
     """Probability that one received field is lost (the agent then holds -1 for it), for each
-    field, sender, receiver and step independently; the request is still charged."""
+    field, sender, receiver and step independently. A lost field is not charged (C, eq. 10,
+    counts what arrives); its request still costs in the reward (eq. 5)."""
 
     def validate(self, key: str, num_robots: int) -> None:
         probs = self.failure_probabilities
