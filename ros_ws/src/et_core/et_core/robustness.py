@@ -16,11 +16,14 @@ import json
 import sys
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from et_core.config import ConfigError, load_task_config
 from et_core.evaluate import EVAL_SEED_BASE, EvalResult, evaluate
 from et_core.tasks.pushing.config import PushingConfig
+
+if TYPE_CHECKING:
+    import torch
 
 BASE_CONFIG = "pushing"
 """Every case departs from the paper's setting."""
@@ -128,6 +131,23 @@ def run_suite(
     return results
 
 
+def received_masks(
+    policy_dir: str, config: PushingConfig, episodes: int, seed_base: int = EVAL_SEED_BASE
+) -> torch.Tensor:
+    """``(B, T, N, N, L)`` bool: what each agent received from whom at every step (receiver,
+    source, field) in ``episodes`` seeded float64 episodes of ``config``."""
+    import torch
+
+    from et_core.policy import load_policy
+    from et_core.rollout import run_episodes
+    from et_core.tasks import make_env
+
+    policy = load_policy(policy_dir, config)
+    env = make_env(config, episodes, comm_mode=policy.comm_mode, dtype=torch.float64)
+    batch = run_episodes(env, policy, [seed_base + k for k in range(episodes)], record=True)
+    return torch.stack(batch.masks, dim=1)
+
+
 def comm_timeline(
     policy_dir: str,
     case: Case,
@@ -137,17 +157,9 @@ def comm_timeline(
 ) -> list[float]:
     """Fields received per ``window_s`` of the episode, mean over ``episodes`` seeded episodes
     of ``case`` (does the communication rise after a failure? Fig. 8)."""
-    import torch
-
-    from et_core.policy import load_policy
-    from et_core.rollout import run_episodes
-    from et_core.tasks import make_env
-
     config = case_config(case)
-    policy = load_policy(policy_dir, config)
-    env = make_env(config, episodes, comm_mode=policy.comm_mode, dtype=torch.float64)
-    batch = run_episodes(env, policy, [seed_base + k for k in range(episodes)], record=True)
-    per_step = [float(mask.flatten(1).sum(1).double().mean()) for mask in batch.masks]
+    masks = received_masks(policy_dir, config, episodes, seed_base)
+    per_step = masks.flatten(2).sum(2).double().mean(0).tolist()
     steps = max(1, round(window_s / config.timing.control_period_s))
     return [sum(per_step[i : i + steps]) for i in range(0, len(per_step), steps)]
 
@@ -193,9 +205,6 @@ def failure_response(
     ``case`` with ``failure.enabled`` off; a ValueError if ``case`` has no failure."""
     import torch
 
-    from et_core.policy import load_policy
-    from et_core.rollout import run_episodes
-    from et_core.tasks import make_env
     from et_core.tasks.pushing.randomization import failure_step_of
 
     config = case_config(case)
@@ -205,13 +214,7 @@ def failure_response(
     period = config.timing.control_period_s
     first = failure_step_of(config.failure.time_s, period)
     last = min(first + max(1, round(window_s / period)), config.timing.episode_steps)
-    seeds = [seed_base + k for k in range(episodes)]
-    masks = []
-    for task in (config, healthy):
-        policy = load_policy(policy_dir, task)
-        env = make_env(task, episodes, comm_mode=policy.comm_mode, dtype=torch.float64)
-        masks.append(torch.stack(run_episodes(env, policy, seeds, record=True).masks, dim=1))
-    broken, fine = masks  # (B, T, N, N, L) each: receiver, source, field
+    broken, fine = (received_masks(policy_dir, c, episodes, seed_base) for c in (config, healthy))
     robot = config.failure.robot
     teammates = [i for i in range(broken.shape[2]) if i != robot]
 
