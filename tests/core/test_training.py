@@ -1094,7 +1094,7 @@ def test_a_recipe_names_its_warm_start_by_the_runs_seed():
 
 def test_the_event_dr_recipe_starts_from_the_high_dr_source_run_of_its_seed(tmp_path):
     """pushing-event-dr is warm-started from runs/pushing-high-dr-source-s<seed>/ (the recipe
-    names its source: the high-rate -dr recipe ended at validation 0.75, not the shipped
+    names its source: the high-rate -dr recipe ended at validation 0.45, not the shipped
     pushing-high-dr); reproduce trains sources first, says so when one is missing, and never
     ships a source."""
     from et_core.recipes import SOURCE_RECIPES, warm_start_source
@@ -1113,7 +1113,7 @@ def test_the_event_dr_recipe_starts_from_the_high_dr_source_run_of_its_seed(tmp_
     assert (config.stop_at_success, config.stop_at_comm_cost) == (0.95, 400.0)
     source = build_config(parse_args(["--recipe", "pushing-high-dr-source", "--out", "x"]))
     shipped = build_config(parse_args(["--recipe", "pushing-high-dr", "--out", "x"]))
-    assert source.stop_at_success == 0.75 and source.maddpg.bf16_autocast
+    assert source.stop_at_success == 0.45 and source.maddpg.bf16_autocast
     assert shipped.stop_at_success == 0.0 and not shipped.maddpg.bf16_autocast
     # Apart from its stop, precision and validation cadence the source is the shipped recipe.
     assert dataclasses.replace(source.maddpg, bf16_autocast=False) == shipped.maddpg

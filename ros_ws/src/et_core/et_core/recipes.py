@@ -73,12 +73,15 @@ _PUSHING_DR = [*_PUSHING_FIXED, "--max-wall-s", "1800"]
 # The event policy does not start from that full run but from a shorter one of its own,
 # pushing-high-dr-source (a warm-start source: a checkpoint, never a shipped policy): the same
 # recipe with bfloat16 products (``--bf16-autocast``, 1.09x the updates/s in training),
-# validated every 640 episodes and ended at its first validation success >= 0.75 (seed 0 got
-# there at 92.8k updates, 10,240 episodes). Trained from scratch the event policy settled for
+# validated every 640 episodes and ended at its first validation success >= 0.45 (seed 0 got
+# there at 74.8k updates, 8,320 episodes). Trained from scratch the event policy settled for
 # two robots pushing and one idle (success 0.65 on pushing-dr); warm-started it learns to find
-# out who failed (session 7), and from a 0.75 source as well as from a 0.91 one (session 18).
+# out who failed (session 7), from a 0.75 source as well as from a 0.91 one (session 18), and
+# from a 0.45 one in fewer updates still: seed 0's event phase then needed 56.8k updates
+# instead of 80.8k (131.6k for the chain instead of 173.6k) and asks more when a teammate
+# fails (session 20, docs/experiments.md).
 _HIGH_DR_SOURCE = [
-    *_PUSHING_DR, "--bf16-autocast", "--eval-every", "640", "--stop-at-success", "0.75",
+    *_PUSHING_DR, "--bf16-autocast", "--eval-every", "640", "--stop-at-success", "0.45",
 ]  # fmt: skip
 
 EVENT_DR_PENALTY_LAMBDA = 0.03
