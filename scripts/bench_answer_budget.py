@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 from et_core.evaluate import EVAL_SEED_BASE
+from et_core.names import BROADCAST, COMM_EVENTS, absolute
+from et_graph.flood import requested_fields
 from et_graph.graph import Graph, GraphOptions
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -32,31 +34,25 @@ def read_steps(record: Path) -> tuple[list[tuple[int, float, int]], list[float]]
 
     broadcast_ns: dict[tuple[int, int], int] = {}
     handled_ns: dict[tuple[int, int, int], int] = {}
-    steps: dict[tuple[int, int, int], tuple[float, int, tuple[int, int]]] = {}
-    for item in read_ros2_messages(str(record)):
-        topic, msg = item.channel.topic, item.ros_msg
-        if topic.endswith("/et/broadcast"):
+    for item in read_ros2_messages(
+        str(record), topics=[absolute(BROADCAST), absolute(COMM_EVENTS)]
+    ):
+        msg = item.ros_msg
+        if item.channel.topic == absolute(BROADCAST):
             broadcast_ns.setdefault((msg.episode, msg.step), item.log_time_ns)
-        elif topic.endswith("/et/comm_events"):
+        else:
             handled_ns.setdefault((msg.episode, msg.step, msg.requester), item.log_time_ns)
-        elif topic.endswith("/et/agent_steps"):
-            asks = (sum(c > 0 for c in msg.comm_agents), sum(d > 0 for d in msg.comm_fields))
-            steps.setdefault(
-                (msg.episode, msg.step, msg.agent), (msg.latency_ms, msg.missed_fields, asks)
-            )
-    rows = []
-    for (episode, step, agent), (latency_ms, missed, _) in sorted(steps.items()):
-        # The fields requested at step k are the decision of step k-1 (eqs. 2-3); step 0's
-        # comes from the reset (nothing, for a learned trigger).
-        before = steps.get((episode, step - 1, agent))
-        requested = before[2][0] * before[2][1] if before else missed
-        rows.append((requested, latency_ms, missed))
+    steps: dict[tuple[int, int, int], tuple[int, float, int]] = {}
+    for msg, requested in requested_fields(record):
+        steps.setdefault(
+            (msg.episode, msg.step, msg.agent), (requested, msg.latency_ms, msg.missed_fields)
+        )
     delays = [
         (t - broadcast_ns[key[:2]]) / 1e6
         for key, t in handled_ns.items()
         if key[:2] in broadcast_ns
     ]
-    return rows, delays
+    return [steps[key] for key in sorted(steps)], delays
 
 
 def run(args: argparse.Namespace, budget_s: float, out: Path) -> list:

@@ -101,7 +101,11 @@ def _cases() -> tuple[Case, ...]:
 CASES: tuple[Case, ...] = _cases()
 """The suite, in the order it is printed."""
 
-FAILURE_CASES = ("paper", "robot 2 fails", "robot 3 fails", "failure early", "failure late")
+FAILURE_CASES: tuple[Case, ...] = tuple(
+    case
+    for case in CASES
+    if case.name in ("paper", "robot 2 fails", "robot 3 fails", "failure early", "failure late")
+)
 """The cases that move the failure: ``--failure-response``'s default."""
 
 
@@ -325,7 +329,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.failure_response:
         if not args.cases:
-            cases = tuple(c for c in CASES if c.name in FAILURE_CASES)
+            cases = FAILURE_CASES
         failing = [c for c in cases if case_config(c).failure.enabled]
         if not failing:
             print(

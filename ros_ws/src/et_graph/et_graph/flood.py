@@ -6,8 +6,10 @@ flood is bounded in count and rate and goes to loopback only (the graph's own DD
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from et_core.names import AGENT_STEPS, in_namespace
 
@@ -91,13 +93,12 @@ class AgentMisses:
     """(episode, step) of every request with a missed field."""
 
 
-def missed_answers(record: str | Path, num_agents: int, namespace: str = "") -> list[AgentMisses]:
-    """Per agent, the requested fields that did not arrive within the answer budget, read back
-    from a recording's AgentStep messages: the fields requested at step k are the previous
-    step's decision (``[c > 0] x [d > 0]``, eqs. 2-3), what was missed is ``missed_fields``."""
+def requested_fields(record: str | Path, namespace: str = "") -> Iterator[tuple[Any, int]]:
+    """Each recorded AgentStep message, in log order, with the number of fields it requested:
+    the fields requested at step k are the previous step's decision (``[c > 0] x [d > 0]``,
+    eqs. 2-3); what of them was missed is the message's ``missed_fields``."""
     from mcap_ros2.reader import read_ros2_messages
 
-    misses = [AgentMisses() for _ in range(num_agents)]
     previous: dict[tuple[int, int], tuple[int, int]] = {}
     topics = [in_namespace(namespace, AGENT_STEPS)]
     for message in read_ros2_messages(str(record), topics=topics):
@@ -108,7 +109,14 @@ def missed_answers(record: str | Path, num_agents: int, namespace: str = "") -> 
             sum(d > 0 for d in msg.comm_fields),
         )
         # Step 0 asks by the reset decision, which is not recorded: it counts if it missed.
-        requested = asked[0] * asked[1] if asked is not None else msg.missed_fields
+        yield msg, asked[0] * asked[1] if asked is not None else msg.missed_fields
+
+
+def missed_answers(record: str | Path, num_agents: int, namespace: str = "") -> list[AgentMisses]:
+    """Per agent, the requested fields that did not arrive within the answer budget, read back
+    from a recording's AgentStep messages (:func:`requested_fields`)."""
+    misses = [AgentMisses() for _ in range(num_agents)]
+    for msg, requested in requested_fields(record, namespace):
         if requested == 0:
             continue
         agent = misses[msg.agent]

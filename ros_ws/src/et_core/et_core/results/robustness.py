@@ -105,8 +105,9 @@ def robustness_section(
         ]
         for name in event_names:
             log(f"failure response of {name} ({episodes} episodes per case)")
-            cases = [c for c in CASES if c.name in FAILURE_CASES]
-            responses = [failure_response(str(policies_dir / name), c, episodes) for c in cases]
+            responses = [
+                failure_response(str(policies_dir / name), c, episodes) for c in FAILURE_CASES
+            ]
             table_lines = format_failure_responses(f"`{name}`", responses).splitlines()
             lines += [table_lines[0].replace("### ", "- "), "", *table_lines[2:], ""]
     if "pushing-event-dr" in results:
