@@ -35,6 +35,8 @@ def dr():
         ("robot_yaw_jitter_rad", float("nan"), "must be a finite number >= 0"),
         ("pose_noise_m", -1.0, "must be a finite number >= 0"),
         ("pose_noise_rad", -1.0, "must be a finite number >= 0"),
+        ("pose_noise_scale", [-0.5, 1.0], "low must be >= 0.0"),
+        ("pose_noise_scale", [1.0], "must have 2 entries"),
         ("pose_latency_steps", [2, 1], "low must not exceed high"),
         ("pose_latency_steps", [0, 20], "at most 8 steps"),
         ("pose_latency_steps", [0.5, 1], "must be an integer"),
@@ -109,9 +111,15 @@ def test_each_randomized_quantity_varies_within_its_range(dr):
     yaws = np.array([d.robot_yaws_rad for d in draws])
     assert np.abs(yaws).max() <= r.robot_yaw_jitter_rad and yaws.std() > 0.03
     assert {d.latency_steps for d in draws} == {0, 1}
-    noise = np.stack([pose_noise(dr, seed) for seed in SEEDS[:50]])
-    assert noise[..., :2].std() == pytest.approx(r.pose_noise_m, rel=0.05)
-    assert noise[..., 2].std() == pytest.approx(r.pose_noise_rad, rel=0.05)
+    noise = np.stack([pose_noise(dr, seed) for seed in SEEDS[:200]])
+    # Per episode, the standard deviations are the configured ones times a scale drawn from
+    # pose_noise_scale: the scales spread over the range, and the yaw shares the position's.
+    low, high = r.pose_noise_scale
+    scales = noise[..., :2].std(axis=(1, 2, 3)) / r.pose_noise_m
+    assert low - 0.02 <= scales.min() < low + 0.1 and high - 0.1 < scales.max() <= high + 0.05
+    assert np.std(scales) > (high - low) / 5
+    yaw_scales = noise[..., 2].std(axis=(1, 2)) / r.pose_noise_rad
+    assert np.allclose(yaw_scales, scales, rtol=0.15, atol=0.01)
     lost = np.stack([answer_losses(dr, seed, 6) for seed in SEEDS[:50]])
     assert lost.mean() == pytest.approx(r.answer_loss_probability, rel=0.1)
 
@@ -222,3 +230,12 @@ def test_training_on_the_dr_config_uses_the_pushing_defaults():
         from et_core.train import task_defaults
 
         task_defaults("juggling")
+
+
+def test_a_fixed_noise_scale_draws_nothing_more(dr):
+    """A fixed scale multiplies the same noise (no extra draw), so configs without the range
+    keep exactly the noise they were trained with."""
+    fixed = load_task_config("pushing-dr", {"randomization.pose_noise_scale": [1.0, 1.0]})
+    half = load_task_config("pushing-dr", {"randomization.pose_noise_scale": [0.5, 0.5]})
+    for seed in SEEDS[:5]:
+        np.testing.assert_array_equal(pose_noise(half, seed), 0.5 * pose_noise(fixed, seed))

@@ -165,6 +165,11 @@ class RandomizationConfig:
     mocap estimator would add: the true velocity plus (noise_t - noise_t-1) / control period."""
     pose_noise_rad: float = 0.0
     """Standard deviation of Gaussian noise on every measured yaw, each control step [rad]."""
+    pose_noise_scale: tuple[float, float] = (1.0, 1.0)
+    """``[low, high]`` factor on both noise standard deviations above, drawn per episode,
+    uniform: rigs and calibrations differ, and a low end of 0 trains on a noise-free mocap too
+    (a well-calibrated rig, or the graph's simulated one), which a policy trained only at the
+    full noise may not handle."""
     pose_latency_steps: tuple[int, int] = (0, 0)
     """``[min, max]`` age of what the agents measure, in control steps (an integer drawn per
     episode, uniform): poses and velocities are those of that many steps earlier. The inputs a
@@ -201,6 +206,7 @@ class RandomizationConfig:
             non_negative(getattr(self, name), f"{key}.{name}")
         for name in ("pose_noise_m", "pose_noise_rad"):
             non_negative(getattr(self, name), f"{key}.{name}")
+        value_range(self.pose_noise_scale, f"{key}.pose_noise_scale", lowest=0.0)
         value_range(self.pose_latency_steps, f"{key}.pose_latency_steps", lowest=0)
         require(
             self.pose_latency_steps[1] <= 8,
@@ -217,7 +223,8 @@ class RandomizationConfig:
     @property
     def measurement_randomized(self) -> bool:
         """Whether the agents' measurements differ from the true state (noise, latency)."""
-        return bool(self.pose_noise_m or self.pose_noise_rad or self.pose_latency_steps[1])
+        noisy = (self.pose_noise_m or self.pose_noise_rad) and self.pose_noise_scale[1] > 0
+        return bool(noisy or self.pose_latency_steps[1])
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,7 @@ _STREAM_LATENCY = 7
 _STREAM_NOISE = 8
 _STREAM_LOSS = 9
 _STREAM_FAILURE_TIME = 10
+_STREAM_NOISE_SCALE = 11
 
 NO_FAILURE = -1
 """``EpisodeDraw.failed_robot`` of an episode in which no robot fails."""
@@ -122,14 +123,22 @@ def draw_episode(config: PushingConfig, seed: int) -> EpisodeDraw:
 def pose_noise(config: PushingConfig, seed: int) -> np.ndarray:
     """``(T + 1, 1 + N, 3)`` measurement noise of episode ``seed`` for each control step's
     observation (step 0 is the reset's): x [m], y [m] and yaw [rad] of the payload, then of
-    each robot. Zeros when the config adds no noise."""
+    each robot, with both standard deviations scaled by the episode's draw of
+    ``pose_noise_scale``. Zeros when the config adds no noise."""
     dr = config.randomization
     shape = (config.timing.episode_steps + 1, 1 + config.robots.count, 3)
     if not (dr.pose_noise_m or dr.pose_noise_rad):
         return np.zeros(shape)
     noise = episode_generator(seed, _STREAM_NOISE).standard_normal(shape)
-    noise[..., :2] *= dr.pose_noise_m
-    noise[..., 2] *= dr.pose_noise_rad
+    low, high = dr.pose_noise_scale
+    # Its own stream, and no draw at a fixed scale: configs without the range keep their noise.
+    scale = (
+        low
+        if high == low
+        else float(episode_generator(seed, _STREAM_NOISE_SCALE).uniform(low, high))
+    )
+    noise[..., :2] *= dr.pose_noise_m * scale
+    noise[..., 2] *= dr.pose_noise_rad * scale
     return noise
 
 
