@@ -9,7 +9,13 @@ import pytest
 import torch
 from et_core.config import ConfigError, config_to_dict, load_task_config
 from et_core.tasks import make_env
-from et_core.tasks.pushing.randomization import NO_FAILURE, answer_losses, draw_episode, pose_noise
+from et_core.tasks.pushing.randomization import (
+    NO_FAILURE,
+    answer_losses,
+    draw_episode,
+    pose_noise,
+    world_randomization_only,
+)
 
 SEEDS = range(2_000_000_000, 2_000_000_400)  # not evaluation or validation seeds
 
@@ -239,3 +245,24 @@ def test_a_fixed_noise_scale_draws_nothing_more(dr):
     half = load_task_config("pushing-dr", {"randomization.pose_noise_scale": [0.5, 0.5]})
     for seed in SEEDS[:5]:
         np.testing.assert_array_equal(pose_noise(half, seed), 0.5 * pose_noise(fixed, seed))
+
+
+def test_world_randomization_only_keeps_the_world_and_drops_the_measurement(dr):
+    """The graph's setting: the same failure, physics and starts per seed; the nominal goal;
+    exact, immediate poses and no lost answers."""
+    world = world_randomization_only(dr)
+    for seed in SEEDS[:20]:
+        full, only = draw_episode(dr, seed), draw_episode(world, seed)
+        assert only.goal_m == tuple(dr.episode.goal_m) and only.latency_steps == 0
+        assert dataclasses.replace(full, goal_m=only.goal_m, latency_steps=0) == only
+        assert not pose_noise(world, seed).any() and not answer_losses(world, seed, 6).any()
+    assert not world.randomization.measurement_randomized
+
+
+def test_evaluate_graph_setting_is_for_pushing_only(capsys):
+    from et_core.evaluate import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["heuristic:transport", "--episodes", "2", "--graph-setting"])
+    assert exit_.value.code == 2
+    assert "--graph-setting: only for pushing policies, not 'transport'" in capsys.readouterr().err

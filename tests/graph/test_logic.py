@@ -14,6 +14,7 @@ from et_core.mocap import REJECTION_REASONS, PoseRejected, PoseTrack
 from et_core.tasks import make_env
 from et_core.tasks.pushing.estimate import WorldEstimate
 from et_core.tasks.pushing.heuristic import pushing_heuristic
+from et_core.tasks.pushing.randomization import world_randomization_only
 from et_server.server_logic import ObservationServer, Snapshot
 from et_sim.sim_logic import PushingSimulation, mocap_stamps
 from et_sim.world import PushingWorld
@@ -48,16 +49,7 @@ def test_pymunk_world_matches_the_batched_simulator(pushing):
 def test_pymunk_world_draws_the_batched_simulators_randomized_episode():
     """With domain randomization (physics and failure; no measurement effects, which the graph
     has for real), the pymunk world runs the same episode as the batched simulator."""
-    config = load_task_config(
-        "pushing-dr",
-        {
-            "randomization.pose_noise_m": 0.0,
-            "randomization.pose_noise_rad": 0.0,
-            "randomization.pose_latency_steps": [0, 0],
-            "randomization.answer_loss_probability": 0.0,
-            "randomization.goal_offset_m": [0.0, 0.0],  # the graph's goal is the operator's
-        },
-    )
+    config = world_randomization_only(load_task_config("pushing-dr"))
     for seed in (3, 4):
         env = make_env(config, 1, comm_mode="none", dtype=torch.float64)
         env.reset([seed])

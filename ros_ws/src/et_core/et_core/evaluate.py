@@ -99,11 +99,29 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--comm-mode", default=None, help="heuristic only: event/high/low/none")
     parser.add_argument("--json", default=None, help="also write the results to this JSON file")
+    parser.add_argument(
+        "--graph-setting",
+        action="store_true",
+        help="pushing: evaluate what the ROS graph simulates, the task's world randomization "
+        "only (nominal goal, exact and immediate poses, no lost answers; "
+        "randomization.world_randomization_only): lockstep graph episodes equal these",
+    )
     args = parser.parse_args(argv)
+
+    def setting(config: TaskConfig) -> TaskConfig:
+        if not args.graph_setting:
+            return config
+        from et_core.tasks.pushing.config import PushingConfig
+        from et_core.tasks.pushing.randomization import world_randomization_only
+
+        if not isinstance(config, PushingConfig):
+            parser.error(f"--graph-setting: only for pushing policies, not {config.task!r}")
+        return world_randomization_only(config)
+
     rows = {}
     for name in args.policies:
         if name.startswith("heuristic:"):
-            config = load_task_config(name.split(":", 1)[1])
+            config = setting(load_task_config(name.split(":", 1)[1]))
             mode = args.comm_mode or "none"
             env = make_env(config, 1, comm_mode=mode)
             result = evaluate(heuristic_for(env), config, mode, args.episodes)
@@ -111,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
             policy = load_policy(name)
             recorded = policy.metadata.get("task_config")
             # Evaluate on the task the policy was trained on (overrides included).
-            config = (
+            config = setting(
                 config_from_dict(recorded)
                 if recorded
                 else load_task_config(policy.metadata["task"])

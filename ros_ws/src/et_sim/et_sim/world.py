@@ -16,6 +16,8 @@ With the config's domain randomization, each episode's robot starts, payload mas
 friction and drive limits are drawn from its seed by
 :func:`et_core.tasks.pushing.randomization.draw_episode`, as in the batched simulator. The goal
 is not: in the graph it is the operator's (the task's, or ``SetGoal``), as on real robots.
+Offline, :func:`et_core.tasks.pushing.randomization.world_randomization_only` is this setting
+(``python -m et_core.evaluate POLICY --graph-setting``).
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ randomization on never changes what another draws (and the paper's setting draws
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -153,6 +153,24 @@ def answer_losses(config: PushingConfig, seed: int, num_fields: int) -> np.ndarr
     return episode_generator(seed, _STREAM_LOSS).random(shape) < p
 
 
+def world_randomization_only(config: PushingConfig) -> PushingConfig:
+    """``config`` with only the world's randomization: the failure, the physics and the robot
+    starts, drawn per episode as before. The goal is the nominal one and the agents measure
+    exactly, at once, and lose no answer. This is what the ROS graph's simulator draws from an
+    episode's seed (``et_sim.world``): there the goal is the operator's, and noise, latency and
+    lost answers are the graph's own, not the config's. Lockstep graph episodes therefore equal
+    offline episodes of this config."""
+    r = replace(
+        config.randomization,
+        goal_offset_m=(0.0, 0.0),
+        pose_noise_m=0.0,
+        pose_noise_rad=0.0,
+        pose_latency_steps=(0, 0),
+        answer_loss_probability=0.0,
+    )
+    return replace(config, randomization=r)
+
+
 __all__ = [
     "NO_FAILURE",
     "EpisodeDraw",
@@ -160,4 +178,5 @@ __all__ = [
     "draw_episode",
     "failure_step_of",
     "pose_noise",
+    "world_randomization_only",
 ]
