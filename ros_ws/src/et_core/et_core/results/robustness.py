@@ -20,6 +20,7 @@ from et_core.robustness import (
     format_failure_responses,
     run_suite,
 )
+from et_core.tasks.pushing.randomization import world_randomization_only
 
 
 def robustness_section(
@@ -68,6 +69,10 @@ def robustness_section(
         for name in dr_present:
             log(f"evaluating {name} on pushing-dr")
             own = evaluate_dir(policies_dir / name, dr_config, max(episodes, 1000))
+            log(f"evaluating {name} in the graph's setting")
+            graph = evaluate_dir(
+                policies_dir / name, world_randomization_only(dr_config), max(episodes, 1000)
+            )
             meta = json.loads((policies_dir / name / METADATA_FILE).read_text())
             wall = meta.get("wall_time_s")
             seeds, _ = read_seeds_json(policies_dir / name / "seeds.json")
@@ -81,14 +86,32 @@ def robustness_section(
                     f"{fmt_rate(own)}",
                     f"{own.mean_performance:.1f}",
                     fmt_cost(own.mean_comm_cost),
+                    f"{fmt_rate(graph)}, C {graph.mean_comm_cost:.0f}",
                     training_time(wall, meta),
                     seed_text,
                 ]
             )
         lines += [
-            f"On their own training distribution (`pushing-dr`, {max(episodes, 1000)} episodes):",
+            (
+                f"On their own training distribution (`pushing-dr`, {max(episodes, 1000)} episodes). "
+                "The graph's setting is what the ROS graph simulates from the same seeds: the "
+                "world's randomization only, with the nominal goal, exact and immediate poses and "
+                "no lost answers (`python -m et_core.evaluate POLICY --graph-setting`; lockstep "
+                "graph episodes equal these):"
+            ),
             "",
-            *table(["policy", "success", "mean E", "mean C", "training time", "every seed"], rows),
+            *table(
+                [
+                    "policy",
+                    "success",
+                    "mean E",
+                    "mean C",
+                    "graph's setting",
+                    "training time",
+                    "every seed",
+                ],
+                rows,
+            ),
             "",
         ]
     event_names = [n for n in ("pushing-event", "pushing-event-dr") if n in results]
