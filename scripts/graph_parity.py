@@ -2,6 +2,7 @@
 
     python scripts/graph_parity.py --policy policies/pushing-event --episodes 50
     python scripts/graph_parity.py --robot-profile   # agents, server, recorder on Python 3.12
+    python scripts/graph_parity.py --task pushing-dr --policy policies/pushing-event-dr
 
 Runs the same seeded episodes through the graph and through ``et_core.evaluate``'s batched
 simulator and prints success rates, mean E and C, the largest per-episode |dE|, and whether the
@@ -22,6 +23,11 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--policy", default=str(ROOT / "policies" / "pushing-event"))
     parser.add_argument("--episodes", type=int, default=50)
+    parser.add_argument(
+        "--task",
+        default="pushing",
+        help="pushing or pushing-dr (offline: its world randomization only, as the graph draws)",
+    )
     parser.add_argument("--mocap-rate", type=float, default=40.0)
     parser.add_argument(
         "--robot-profile",
@@ -37,6 +43,7 @@ def main() -> int:
         args.mocap_rate,
         log_dir=str(ROOT / "runs" / "parity" / "logs"),
         robot_env_script=script,
+        task=args.task,
     )
     where = "robot side on 3.12, numpy runtime" if args.robot_profile else "all on 3.11"
     print(

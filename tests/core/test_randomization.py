@@ -117,10 +117,15 @@ def test_each_randomized_quantity_varies_within_its_range(dr):
     yaws = np.array([d.robot_yaws_rad for d in draws])
     assert np.abs(yaws).max() <= r.robot_yaw_jitter_rad and yaws.std() > 0.03
     assert {d.latency_steps for d in draws} == {0, 1}
-    noise = np.stack([pose_noise(dr, seed) for seed in SEEDS[:200]])
-    # Per episode, the standard deviations are the configured ones times a scale drawn from
-    # pose_noise_scale: the scales spread over the range, and the yaw shares the position's.
-    low, high = r.pose_noise_scale
+    noise = np.stack([pose_noise(dr, seed) for seed in SEEDS[:50]])
+    assert noise[..., :2].std() == pytest.approx(r.pose_noise_m, rel=0.05)
+    assert noise[..., 2].std() == pytest.approx(r.pose_noise_rad, rel=0.05)
+    # With a noise level drawn per episode, the standard deviations are the configured ones
+    # times a scale from pose_noise_scale: the scales spread over the range, and the yaw shares
+    # the position's.
+    low, high = 0.0, 1.0
+    levels = load_task_config("pushing-dr", {"randomization.pose_noise_scale": [low, high]})
+    noise = np.stack([pose_noise(levels, seed) for seed in SEEDS[:200]])
     scales = noise[..., :2].std(axis=(1, 2, 3)) / r.pose_noise_m
     assert low - 0.02 <= scales.min() < low + 0.1 and high - 0.1 < scales.max() <= high + 0.05
     assert np.std(scales) > (high - low) / 5

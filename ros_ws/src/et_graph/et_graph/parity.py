@@ -11,6 +11,7 @@ from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.rollout import run_episodes
 from et_core.tasks import make_env
+from et_core.tasks.pushing.randomization import world_randomization_only
 
 from et_graph.graph import Graph, GraphOptions
 
@@ -41,11 +42,14 @@ def measure(
     seed_base: int = EVAL_SEED_BASE,
     log_dir: str = "runs/parity/logs",
     robot_env_script: str | None = None,
+    task: str = "pushing",
 ) -> Parity:
-    """Run ``episodes`` seeded episodes of ``policy_dir`` through the lockstep graph and the
-    batched simulator; ``robot_env_script`` runs the robot side in that environment."""
+    """Run ``episodes`` seeded episodes of ``policy_dir`` on ``task`` through the lockstep graph
+    and the batched simulator; ``robot_env_script`` runs the robot side in that environment.
+    Offline, a randomized task runs what the graph's world draws from the seeds
+    (:func:`~et_core.tasks.pushing.randomization.world_randomization_only`)."""
     seeds = [seed_base + k for k in range(episodes)]
-    config = load_task_config("pushing")
+    config = world_randomization_only(load_task_config(task))
     policy = load_policy(policy_dir, config)
     # The graph integrates in float64 (pymunk) and a loaded policy acts in float64: so does
     # et_core.evaluate. The float32 simulator (what training runs) is reported beside it: the
@@ -57,6 +61,7 @@ def measure(
     graph = Graph(
         GraphOptions(
             policy=policy_dir,
+            task=task,
             mocap_rate_hz=mocap_rate,
             log_dir=log_dir,
             robot_env_script=robot_env_script,

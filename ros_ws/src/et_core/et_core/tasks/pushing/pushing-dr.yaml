@@ -14,6 +14,5 @@ randomization:
   robot_yaw_jitter_rad: 0.1
   pose_noise_m: 0.005                   # mocap noise and calibration error
   pose_noise_rad: 0.01
-  pose_noise_scale: [0.0, 1.0]          # per episode: a noise-free rig (or the graph) up to 5 mm
   pose_latency_steps: [0, 1]            # up to one 4 Hz period old (the server's snapshot)
   answer_loss_probability: 0.05         # lost field answers (the agent holds -1)
