@@ -1,9 +1,0 @@
-#!/bin/bash
-# Session 21: seed 0's event phase with the noise level drawn per episode, from session 20's
-# seed-0 source (full noise, 74.8k updates, the source of the shipped pushing-event-dr).
-cd /work/main && source scripts/env.sh
-export PYTHONPATH=/work/wt21/ros_ws/src/et_core:$PYTHONPATH
-export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
-python -m et_core.train --recipe pushing-event-dr --seed 0 --init-from runs/s20/src045-s0/checkpoint.pt \
-  --task-overrides '{"comm.penalty_lambda": 0.03, "randomization.pose_noise_scale": [0.0, 1.0]}' \
-  --out runs/s21/event-levels-s0 --no-progress > runs/s21/event-levels-s0.out 2>&1
