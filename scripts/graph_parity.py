@@ -26,7 +26,8 @@ def main() -> int:
     parser.add_argument(
         "--task",
         default="pushing",
-        help="pushing or pushing-dr (offline: its world randomization only, as the graph draws)",
+        choices=("pushing", "pushing-dr"),
+        help="offline, a randomized task runs its world randomization only, as the graph draws",
     )
     parser.add_argument("--mocap-rate", type=float, default=40.0)
     parser.add_argument(
