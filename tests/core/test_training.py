@@ -640,6 +640,58 @@ def test_a_stop_on_success_and_communication_needs_both_on_the_best_weights(tmp_
     assert meta["train_config"]["stop_at_comm_cost"] == 1e9
 
 
+def test_validating_in_the_graph_setting_counts_the_worse_of_the_two(tmp_path):
+    """``validate_graph_setting``: each validation also runs the graph's setting (the world
+    drawn, the measurement exact) on the same validation seeds; the success that ranks and
+    stops is the lower of the two, E/C/return the mean over both, and the graph's half is in
+    the log and the policy files. Only randomized pushing has that setting."""
+    from et_core.evaluate import VALIDATION_SEED_BASE, evaluate
+    from et_core.tasks.pushing.randomization import world_randomization_only
+
+    config = tiny_config(
+        task="pushing-dr",
+        validate_graph_setting=True,
+        total_episodes=4,
+        eval_every_episodes=4,
+        checkpoint_every_episodes=4,
+        learning_starts=1000,  # no update: the weights validated are the initial ones
+        # A radius the nominal goal (2.5 m away) is inside and the drawn goals mostly not.
+        task_overrides={**TINY, "success_radius_m": 2.6},
+        maddpg=MADDPGConfig(batch_size=32, buffer_size=2000, hidden=16, layers=2),
+    )
+    trainer = Trainer(config, tmp_path)
+    trainer.train(progress=False)
+    task = trainer.evaluate(4)
+    graph = evaluate(
+        trainer.policy(),
+        world_randomization_only(trainer.task_config),
+        "event",
+        4,
+        seed_base=VALIDATION_SEED_BASE,
+        dtype=torch.float32,
+    )
+    assert graph.success_rate != task.success_rate  # the two settings differ here
+    row = read_rows(tmp_path / "log.csv")[-1]
+    assert float(row["eval_success"]) == min(task.success_rate, graph.success_rate)
+    assert float(row["eval_graph_success"]) == graph.success_rate
+    assert float(row["eval_comm_cost"]) == pytest.approx(
+        (task.mean_comm_cost + graph.mean_comm_cost) / 2
+    )
+    meta = json.loads((tmp_path / "policy" / "policy.json").read_text())
+    assert meta["validation"]["episodes"] == 8
+    assert meta["validation_graph_setting"]["success_rate"] == graph.success_rate
+    assert meta["train_config"]["validate_graph_setting"] is True
+    # Without it nothing changes: one setting, no graph column, no graph validation.
+    plain = Trainer(dataclasses.replace(config, validate_graph_setting=False), tmp_path / "p")
+    plain.train(progress=False)
+    assert read_rows(tmp_path / "p" / "log.csv")[-1]["eval_graph_success"] == ""
+    assert "validation_graph_setting" not in json.loads(
+        (tmp_path / "p" / "policy" / "policy.json").read_text()
+    )
+    with pytest.raises(ValueError, match="validate_graph_setting: only for pushing"):
+        Trainer(tiny_config(validate_graph_setting=True), tmp_path / "t")
+
+
 def test_checkpoint_without_replay_buffer_is_refused(tmp_path):
     trainer = Trainer(tiny_config(total_episodes=4), tmp_path)
     trainer.train(progress=False)

@@ -37,6 +37,7 @@ from et_core.modes import comm_mode
 from et_core.policy import LoadedPolicy, policy_action_dim, save_policy, to_env_actions
 from et_core.provenance import git_commit
 from et_core.tasks import make_env, task_named
+from et_core.tasks.pushing.randomization import world_randomization_only
 
 UPDATE_SEED_OFFSET = 1_000_003
 """The update generator's seed is this plus the run seed."""
@@ -52,6 +53,7 @@ LOG_COLUMNS = (
     "eval_performance",
     "eval_comm_cost",
     "eval_success",
+    "eval_graph_success",
     "critic_loss",
     "actor_loss",
     "env_steps_per_s",
@@ -106,6 +108,13 @@ class TrainConfig:
     learn what communication buys, then what it costs. Validation and evaluation always use
     the task's lambda. (With ``exact_request_cost`` the learner's known cost follows the same
     ramp; transitions stored earlier carry their own lambda: a small bias while it rises.)"""
+    validate_graph_setting: bool = False
+    """Randomized pushing: every validation also runs ``eval_episodes`` in the ROS graph's
+    setting (``world_randomization_only``: the world drawn as in training, but the nominal
+    goal and exact, immediate, lossless measurement), and counts the lower of the two success
+    rates (E, C and the return: the mean over both). So the stop and the kept best weights hold
+    where the policy is deployed too, not only where it was trained (logged as
+    ``eval_graph_success``). Validation seeds in both; the evaluation seeds stay unseen."""
     select_by: str = field(default="performance", metadata={"choices": ("performance", "return")})
     """Which validated weights ``policy-best/`` keeps among those of the highest success:
     ``performance`` (the best E, eq. 9; the shipped recipes') or ``return`` (the best eq. (5)
@@ -127,6 +136,36 @@ class TrainConfig:
     """Dotted-key overrides of the task YAML (e.g. a shorter episode for smoke tests)."""
     maddpg: MADDPGConfig = field(default_factory=MADDPGConfig)
     """Learning hyper-parameters."""
+
+
+def graph_setting_of(task_config: Any) -> Any:
+    """The ROS graph's setting of a randomized pushing config (``validate_graph_setting``); a
+    ValueError naming the problem for any other task."""
+    if task_config.task != "pushing":
+        raise ValueError(
+            f"validate_graph_setting: only for pushing tasks, not {task_config.task!r}"
+        )
+    return world_randomization_only(task_config)
+
+
+def combine_validations(task: EvalResult, graph: EvalResult) -> EvalResult:
+    """One validation from the task's and the graph setting's: the lower success rate (with its
+    interval), and E, C, final distance and return averaged over all their episodes."""
+    n = task.episodes + graph.episodes
+
+    def mean(name: str) -> float:
+        return (getattr(task, name) * task.episodes + getattr(graph, name) * graph.episodes) / n
+
+    worst = min((task, graph), key=lambda r: r.success_rate)
+    return EvalResult(
+        episodes=n,
+        success_rate=worst.success_rate,
+        success_ci95=worst.success_ci95,
+        mean_performance=mean("mean_performance"),
+        mean_comm_cost=mean("mean_comm_cost"),
+        mean_final_distance_m=mean("mean_final_distance_m"),
+        mean_return=mean("mean_return"),
+    )
 
 
 def task_defaults(task: str) -> dict[str, Any]:
@@ -152,6 +191,11 @@ class Trainer:
         torch.set_num_threads(config.threads)
         torch.manual_seed(config.seed)
         self.task_config = load_task_config(config.task, config.task_overrides)
+        self.graph_setting_config = (
+            graph_setting_of(self.task_config) if config.validate_graph_setting else None
+        )
+        self.last_graph_eval: EvalResult | None = None
+        """The graph-setting half of the last validation (``validate_graph_setting``)."""
         self.env = make_env(
             self.task_config,
             config.num_envs,
@@ -294,6 +338,24 @@ class Trainer:
             dtype=torch.float32,  # validation only ranks checkpoints: the fast precision
         )
 
+    def validate(self) -> EvalResult:
+        """The periodic validation: ``eval_episodes`` validation episodes of the task, and with
+        ``validate_graph_setting`` as many in the graph's setting, combined by
+        ``combine_validations`` (that half is kept in ``last_graph_eval``)."""
+        result = self.evaluate(self.config.eval_episodes)
+        if self.graph_setting_config is None:
+            return result
+        self.last_graph_eval = evaluate(
+            self.policy(),
+            self.graph_setting_config,
+            self.config.comm_mode,
+            self.config.eval_episodes,
+            batch_size=min(self.config.eval_episodes, 500),
+            seed_base=VALIDATION_SEED_BASE,
+            dtype=torch.float32,
+        )
+        return combine_validations(result, self.last_graph_eval)
+
     def _target_reached(self) -> bool:
         """``stop_at_success`` (and ``stop_at_comm_cost``) met by the best validated weights.
 
@@ -424,6 +486,8 @@ class Trainer:
             "task_config": config_to_dict(self.task_config),
             "validation": dataclasses.asdict(eval_result) if eval_result else None,
         }
+        if eval_result is not None and self.last_graph_eval is not None:
+            extra["validation_graph_setting"] = dataclasses.asdict(self.last_graph_eval)
         return save_policy(
             self.out_dir / directory,
             self.learner.deployed_actor,
@@ -492,12 +556,14 @@ class Trainer:
                     cfg.eval_every_episodes
                     and self.episodes % cfg.eval_every_episodes < cfg.num_envs
                 ):
-                    self.last_eval = self.evaluate(cfg.eval_episodes)
+                    self.last_eval = self.validate()
                     row.update(
                         eval_performance=self.last_eval.mean_performance,
                         eval_comm_cost=self.last_eval.mean_comm_cost,
                         eval_success=self.last_eval.success_rate,
                     )
+                    if self.last_graph_eval is not None:
+                        row["eval_graph_success"] = self.last_graph_eval.success_rate
                     self._keep_if_best(self.last_eval)
                 writer.writerow(row)
                 log_file.flush()
@@ -534,7 +600,7 @@ class Trainer:
             log_file.close()
         self.save_checkpoint()
         # The recorded evaluation is of exactly the exported weights.
-        final = self.evaluate(cfg.eval_episodes) if cfg.eval_episodes else None
+        final = self.validate() if cfg.eval_episodes else None
         return self.export_policy(final)
 
 
