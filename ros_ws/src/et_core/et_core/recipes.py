@@ -96,7 +96,10 @@ EVENT_DR_PENALTY_LAMBDA = 0.03
 # seed 0 needed as many updates to reach 0.95 and stayed at C 489; at 0.03 it reached
 # validation 0.98 at C 125. The run ends at the best validated weights with success >= 0.95
 # and C <= 400 (the issue's targets), shipped by eq. (5)'s return (``--select-by return``).
-# Needs runs/pushing-high-dr-source-s<seed>/ first.
+# Validation runs in the ROS graph's setting too (``--validate-graph-setting``: the world drawn,
+# the poses exact), and the lower success counts: session 20's seed 0 stopped at 0.985 on
+# pushing-dr but was 0.95 there (it leans on the pose noise) and went 18/20 in the graph;
+# seed 1 was 0.96 and 1.00 (session 22). Needs runs/pushing-high-dr-source-s<seed>/ first.
 _EVENT_DR_WARM_START = [
     "--exact-request-cost",
     "--never-request-self",
@@ -109,6 +112,7 @@ _EVENT_DR_WARM_START = [
     "--task-overrides", json.dumps({"comm.penalty_lambda": EVENT_DR_PENALTY_LAMBDA}),
     "--penalty-warmup-episodes", "2560",
     "--stop-at-success", "0.95", "--stop-at-comm-cost", "400",
+    "--validate-graph-setting",
 ]  # fmt: skip
 
 # Pushing, event-triggered (Tables III, IV): the fast recipe, warm-started from the high-rate

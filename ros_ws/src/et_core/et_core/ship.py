@@ -107,6 +107,8 @@ def how_it_ended(run: Path) -> dict[str, Any]:
         )
     elif meta.get("stopped_at_success"):
         ended = f"validation success >= {train['stop_at_success']:g}"
+        if train.get("validate_graph_setting"):
+            ended += " in the task's and the graph's settings"
         if train.get("stop_at_comm_cost"):
             ended += f" and C <= {train['stop_at_comm_cost']:g}"
     elif meta["episodes"] >= train["total_episodes"]:
