@@ -603,6 +603,12 @@ def test_a_run_stopped_at_its_success_target_stays_stopped_when_resumed(tmp_path
     assert resumed.stopped_at_success and resumed.episodes == 4
     resumed.train(progress=False)
     assert len(read_rows(tmp_path / "run" / "log.csv")) == 1 and resumed.episodes == 4
+    # Resumed with a stricter target (a C no validation reaches), the run trains on.
+    stricter = Trainer(dataclasses.replace(config, stop_at_comm_cost=1e-6), tmp_path / "run")
+    stricter.load_checkpoint(tmp_path / "run" / "checkpoint.pt")
+    assert not stricter.stopped_at_success
+    stricter.train(progress=False)
+    assert stricter.episodes == 40 and len(read_rows(tmp_path / "run" / "log.csv")) == 10
     # Without the target, the same run goes on to its episode budget.
     Trainer(dataclasses.replace(config, stop_at_success=0.0), tmp_path / "on").train(progress=False)
     assert len(read_rows(tmp_path / "on" / "log.csv")) == 10

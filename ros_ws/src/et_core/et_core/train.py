@@ -235,7 +235,8 @@ class Trainer:
         self.wall_s = 0.0
         self.last_eval: EvalResult | None = None
         self.stopped_at_success = False
-        """``stop_at_success`` was reached: the run is over (a resumed run trains no further)."""
+        """``stop_at_success`` was reached: the run is over (resumed, it trains no further
+        unless resumed with a stricter target, which its kept weights do not meet)."""
         self.gave_up = False
         """``give_up_updates`` passed without a validation success: the run is over too."""
         self.best_score: tuple[float, float] | None = None
@@ -460,7 +461,9 @@ class Trainer:
         self.wall_s = state["wall_s"]
         self.best_score = state.get("best_score")
         self.best_comm_cost = state.get("best_comm_cost")
-        self.stopped_at_success = state.get("stopped_at_success", False)
+        # Stopped means the kept weights meet this run's target: a resume with a stricter one
+        # (a higher --stop-at-success, a lower --stop-at-comm-cost) trains on, the same does not.
+        self.stopped_at_success = self._target_reached()
         self.gave_up = state.get("gave_up", False)
         self.noise_generator.set_state(state["noise_generator"])
         self.sample_generator.set_state(state["sample_generator"])
