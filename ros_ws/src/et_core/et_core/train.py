@@ -327,11 +327,14 @@ class Trainer:
             actor=self.learner.deployed_actor, metadata={"comm_mode": self.config.comm_mode}
         )
 
-    def evaluate(self, episodes: int, seed_base: int = VALIDATION_SEED_BASE) -> EvalResult:
-        """Deterministic policy on ``episodes`` seeded episodes (validation seeds by default)."""
+    def evaluate(
+        self, episodes: int, seed_base: int = VALIDATION_SEED_BASE, task_config: Any = None
+    ) -> EvalResult:
+        """Deterministic policy on ``episodes`` seeded episodes (validation seeds by default) of
+        the run's task, or of ``task_config`` where given."""
         return evaluate(
             self.policy(),
-            self.task_config,
+            self.task_config if task_config is None else task_config,
             self.config.comm_mode,
             episodes,
             batch_size=min(episodes, 500),
@@ -346,14 +349,8 @@ class Trainer:
         result = self.evaluate(self.config.eval_episodes)
         if self.graph_setting_config is None:
             return result
-        self.last_graph_eval = evaluate(
-            self.policy(),
-            self.graph_setting_config,
-            self.config.comm_mode,
-            self.config.eval_episodes,
-            batch_size=min(self.config.eval_episodes, 500),
-            seed_base=VALIDATION_SEED_BASE,
-            dtype=torch.float32,
+        self.last_graph_eval = self.evaluate(
+            self.config.eval_episodes, task_config=self.graph_setting_config
         )
         return combine_validations(result, self.last_graph_eval)
 
