@@ -111,12 +111,12 @@ def main(argv: list[str] | None = None) -> int:
     def setting(config: TaskConfig) -> TaskConfig:
         if not args.graph_setting:
             return config
-        from et_core.tasks.pushing.config import PushingConfig
         from et_core.tasks.pushing.randomization import world_randomization_only
 
-        if not isinstance(config, PushingConfig):
-            parser.error(f"--graph-setting: only for pushing policies, not {config.task!r}")
-        return world_randomization_only(config)
+        try:
+            return world_randomization_only(config)
+        except ValueError as error:
+            parser.error(f"--graph-setting: {error}")
 
     rows = {}
     for name in args.policies:

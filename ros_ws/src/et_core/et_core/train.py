@@ -138,16 +138,6 @@ class TrainConfig:
     """Learning hyper-parameters."""
 
 
-def graph_setting_of(task_config: Any) -> Any:
-    """The ROS graph's setting of a randomized pushing config (``validate_graph_setting``); a
-    ValueError naming the problem for any other task."""
-    if task_config.task != "pushing":
-        raise ValueError(
-            f"validate_graph_setting: only for pushing tasks, not {task_config.task!r}"
-        )
-    return world_randomization_only(task_config)
-
-
 def combine_validations(task: EvalResult, graph: EvalResult) -> EvalResult:
     """One validation from the task's and the graph setting's: the lower success rate (with its
     interval), and E, C, final distance and return averaged over all their episodes."""
@@ -191,9 +181,12 @@ class Trainer:
         torch.set_num_threads(config.threads)
         torch.manual_seed(config.seed)
         self.task_config = load_task_config(config.task, config.task_overrides)
-        self.graph_setting_config = (
-            graph_setting_of(self.task_config) if config.validate_graph_setting else None
-        )
+        self.graph_setting_config = None
+        if config.validate_graph_setting:
+            try:
+                self.graph_setting_config = world_randomization_only(self.task_config)
+            except ValueError as error:
+                raise ValueError(f"validate_graph_setting: {error}") from None
         self.last_graph_eval: EvalResult | None = None
         """The graph-setting half of the last validation (``validate_graph_setting``)."""
         self.env = make_env(

@@ -159,7 +159,10 @@ def world_randomization_only(config: PushingConfig) -> PushingConfig:
     exactly, at once, and lose no answer. This is what the ROS graph's simulator draws from an
     episode's seed (``et_sim.world``): there the goal is the operator's, and noise, latency and
     lost answers are the graph's own, not the config's. Lockstep graph episodes therefore equal
-    offline episodes of this config."""
+    offline episodes of this config. A ValueError for another task's config: only pushing has
+    this setting."""
+    if not isinstance(config, PushingConfig):
+        raise ValueError(f"only for pushing policies, not {config.task!r}")  # noqa: TRY004 (a bad task choice, reported as one line)
     r = replace(
         config.randomization,
         goal_offset_m=(0.0, 0.0),
