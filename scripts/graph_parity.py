@@ -3,6 +3,7 @@
     python scripts/graph_parity.py --policy policies/pushing-event --episodes 50
     python scripts/graph_parity.py --robot-profile   # agents, server, recorder on Python 3.12
     python scripts/graph_parity.py --task pushing-dr --policy policies/pushing-event-dr
+    python scripts/graph_parity.py --task transport --policy policies/transport-high
 
 Runs the same seeded episodes through the graph and through ``et_core.evaluate``'s batched
 simulator and prints success rates, mean E and C, the largest per-episode |dE|, and whether the
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from et_core.config import SHIPPED_CONFIGS
 from et_graph.parity import measure
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -26,8 +28,9 @@ def main() -> int:
     parser.add_argument(
         "--task",
         default="pushing",
-        choices=("pushing", "pushing-dr"),
-        help="offline, a randomized task runs its world randomization only, as the graph draws",
+        choices=sorted(SHIPPED_CONFIGS),
+        help="a shipped task config; offline it runs the setting the graph simulates "
+        "(pushing-dr: its world randomization only, as the graph draws)",
     )
     parser.add_argument("--mocap-rate", type=float, default=40.0)
     parser.add_argument(
@@ -59,7 +62,8 @@ def main() -> int:
     print(f"| mean C | {p.graph_mean_c:.1f} | {p.offline_mean_c:.1f} | - |")
     print(
         f"\nvs float64: max per-episode |dE| {p.max_abs_e_diff:.2e}, same C in "
-        f"{100 * p.same_cost_share:.0f}% of episodes; server cost == fields returned: "
+        f"{100 * p.same_cost_share:.0f}% and the same success in "
+        f"{100 * p.same_success_share:.0f}% of episodes; server cost == fields returned: "
         f"{p.cost_equals_fields_returned}"
     )
     return 0

@@ -15,9 +15,9 @@ from et_core.tasks import make_env
 from et_core.tasks.pushing.estimate import WorldEstimate
 from et_core.tasks.pushing.heuristic import pushing_heuristic
 from et_core.tasks.pushing.randomization import world_randomization_only
+from et_core.tasks.pushing.world import PushingWorld
 from et_server.server_logic import ObservationServer, Snapshot
-from et_sim.sim_logic import PushingSimulation, mocap_stamps
-from et_sim.world import PushingWorld
+from et_sim.sim_logic import Simulation, mocap_stamps
 
 BODIES = ["payload", "robot_0", "robot_1", "robot_2"]
 
@@ -53,9 +53,9 @@ def test_pymunk_world_draws_the_batched_simulators_randomized_episode():
     for seed in (3, 4):
         env = make_env(config, 1, comm_mode="none", dtype=torch.float64)
         env.reset([seed])
-        sim = PushingSimulation(config)
+        sim = Simulation(config)
         sim.reset(seed=seed, episode=0, start_s=0.0)
-        draw = sim.draw
+        draw = sim.world.draw
         assert draw == env.draws[0] and draw.payload_mass_scale != 1.0
         assert sim.world.payload.mass == pytest.approx(
             config.payload.mass_kg * draw.payload_mass_scale
@@ -76,7 +76,7 @@ def test_pymunk_world_draws_the_batched_simulators_randomized_episode():
 def test_both_simulators_clamp_commands_to_the_exact_bounds(pushing):
     # A float32 bound (0.2 -> 0.2000000030) once made every saturated command differ between the
     # graph and the batched simulator, and the episodes diverged.
-    sim = PushingSimulation(pushing)
+    sim = Simulation(pushing)
     sim.reset(seed=0, episode=0, start_s=0.0)
     too_fast = np.array([[9.0, 9.0], [-9.0, -9.0], [0.1, 0.1]])
     env = make_env(pushing, 1, dtype=torch.float64)
@@ -136,7 +136,8 @@ def test_server_and_assembly_reproduce_env_observations(pushing):
         actions[..., 2:] = torch.rand(1, 3, 9, generator=generator, dtype=torch.float64) * 2 - 1
         result = env.step(actions)
         snapshot_step = step + 1
-        broadcast, fields = server.builder.build(_world_from_env(env))
+        world = _world_from_env(env)
+        broadcast, fields = server.builder.build(world.bodies(), world.applied_input)
         server.snapshot = Snapshot(0, snapshot_step, 0.0, broadcast, fields, [])
         mask = env.held_mask[0].numpy()  # (N, N, L): what the env delivers for this step
         for i in range(3):
@@ -287,7 +288,7 @@ def test_agent_schedules_and_event_requests(pushing, tmp_path):
 
 
 def test_simulation_failure_and_mocap_grid(pushing):
-    sim = PushingSimulation(pushing)
+    sim = Simulation(pushing)
     sim.reset(seed=0, episode=0, start_s=10.0)
     assert sim.applied_inputs(np.full((3, 2), 0.1))[0].tolist() == [0.1, 0.1]
     sim.step = sim.failure_step
@@ -298,7 +299,7 @@ def test_simulation_failure_and_mocap_grid(pushing):
 
 
 def test_a_repeated_reset_is_recognised_until_the_episode_ends(pushing):
-    sim = PushingSimulation(pushing)
+    sim = Simulation(pushing)
     assert not sim.is_running(0, 7)  # nothing started yet
     sim.reset(seed=7, episode=0, start_s=0.0)
     assert sim.is_running(0, 7)
@@ -387,7 +388,7 @@ def test_lockstep_barrier_waits_for_every_live_agent(pushing):
     longer holds the team up, its robot gets zero, and it is back when it answers again."""
     from et_sim.sim_logic import AckOutcome, LockstepBarrier
 
-    sim = PushingSimulation(pushing)
+    sim = Simulation(pushing)
     sim.reset(seed=0, episode=3, start_s=0.0)
     barrier = LockstepBarrier(sim)
     assert barrier.accept(3, 0, 0, [0.1, 0.2]) is AckOutcome.ACCEPTED

@@ -16,6 +16,8 @@
   <exec_depend>python3-tqdm</exec_depend>
   <!-- et_core.reproduce (the Ray Tune driver); imported only there -->
   <exec_depend>python3-ray-pip</exec_depend>
+  <!-- pymunk: the pushing world of the graph's simulator (et_core.tasks.pushing.world). -->
+  <exec_depend>python3-pymunk-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

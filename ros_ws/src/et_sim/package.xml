@@ -16,7 +16,6 @@
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-pymunk-pip</exec_depend>
   <exec_depend>python3-torch</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

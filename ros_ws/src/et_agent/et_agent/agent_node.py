@@ -3,7 +3,8 @@
 On each ``/et/broadcast`` (step k) it asks its own ``/et/request_fields/<robot>`` for the agents
 and fields its previous communication inputs selected (an async call; what is not answered
 within ``request_budget_s`` counts as not received), builds ``O_i`` exactly as the batched simulator
-does, runs its actor, publishes ``/<robot>/cmd_vel`` (``geometry_msgs/Twist``) and
+does, runs its actor, publishes its command (the task's kind: pushing ``geometry_msgs/Twist`` on
+``/<robot>/cmd_vel``, transport ``geometry_msgs/Wrench`` on ``/<robot>/cmd_wrench``) and
 ``/et/agent_steps``, and keeps ``c_i, d_i`` for step k+1. It publishes zero when the broadcast
 goes stale and on shutdown.
 """
@@ -19,12 +20,14 @@ from et_core.config import load_task_config
 from et_core.layout import MASKED_VALUE, PolicyError
 from et_core.names import AGENT_STEPS, BROADCAST, ESTOP, absolute, agent_node_name, request_service
 from et_core.runtime import load_runtime
+from et_core.tasks import command_spec
 from et_interfaces.msg import AgentStep, PayloadBroadcast
 from et_interfaces.srv import RequestFields
+from et_ros.commands import codec
 from et_ros.main import run_nodes
 from et_ros.params import described
 from et_ros.qos import LATCHED, RELIABLE, RELIABLE_PUBLISHED
-from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -56,8 +59,18 @@ PARAMETERS = {
     "robot_name": ("the robot this agent commands (default robot_<agent_index>)",),
     "stale_after_s": ("stop the robot when no broadcast came for this long [s]", 0.01, 600.0),
     "dry_run": ("robot mode: publish commands on <cmd_topic>_preview only",),
-    "cmd_topic": ("velocity command topic (default /<robot_name>/cmd_vel)",),
-    "cmd_type": ("twist (geometry_msgs/Twist) or twist_stamped",),
+    "cmd_topic": (
+        (
+            "command topic (default /<robot_name>/<the task's>: cmd_vel for pushing, cmd_wrench "
+            "for transport)"
+        ),
+    ),
+    "cmd_type": (
+        (
+            "the command message: the task's kind (twist for pushing, wrench for transport) or "
+            "<kind>_stamped; '' = the task's kind, unstamped"
+        ),
+    ),
     "safety": (
         "robot mode: filter every command through the safety layer (clamp, watchdog, e-stop, geofence)",
     ),
@@ -114,12 +127,22 @@ class AgentNode(Node):
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         # Robot mode: commands go through the safety layer; dry-run publishes previews only.
         self.dry_run = bool(p("dry_run", False).value)
-        default_cmd = f"/{self.robot_name}/cmd_vel" + ("_preview" if self.dry_run else "")
+        command = command_spec(self.config)
+        self.codec = codec(command.kind)
+        default_cmd = f"/{self.robot_name}/{command.topic}" + ("_preview" if self.dry_run else "")
         cmd_topic = p("cmd_topic", default_cmd).value
         if self.dry_run and not cmd_topic.endswith("_preview"):
             raise ValueError(f"dry_run publishes to a *_preview topic only, not {cmd_topic}")
-        self.stamped = p("cmd_type", "twist").value == "twist_stamped"
-        self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, cmd_topic, 10)
+        cmd_type = p("cmd_type", "").value or command.kind
+        if cmd_type not in (command.kind, f"{command.kind}_stamped"):
+            raise ValueError(
+                f"parameter cmd_type must be {command.kind} or {command.kind}_stamped for task "
+                f"{self.config.task!r}, got {cmd_type!r}"
+            )
+        self.stamped = cmd_type.endswith("_stamped")
+        self.cmd_pub = self.create_publisher(
+            self.codec.stamped if self.stamped else self.codec.message, cmd_topic, 10
+        )
         self.safety = self._make_safety(p, policy) if bool(p("safety", False).value) else None
         self.step_pub = self.create_publisher(AgentStep, AGENT_STEPS, RELIABLE_PUBLISHED)
         self.client = self.create_client(RequestFields, request_service(self.robot_name))
@@ -212,14 +235,10 @@ class AgentNode(Node):
         """Send ``u`` (through the safety layer in robot mode); returns what was sent."""
         if self.safety is not None:
             u, _ = self.safety.filter(self.now_s(), u)
+        msg = self.codec.encode(u, stamped=self.stamped)
         if self.stamped:
-            msg = TwistStamped()
             msg.header.stamp = self.get_clock().now().to_msg()
             msg.header.frame_id = self.robot_name
-            twist = msg.twist
-        else:
-            msg = twist = Twist()
-        twist.linear.x, twist.angular.z = float(u[0]), float(u[1])
         self.cmd_pub.publish(msg)
         return u
 
@@ -335,12 +354,10 @@ class AgentNode(Node):
             self.stop()
 
     def stop(self) -> None:
+        msg = self.codec.encode((0.0, 0.0), stamped=self.stamped)
         if self.stamped:
-            msg = TwistStamped()
             msg.header.stamp = self.get_clock().now().to_msg()
-            self.cmd_pub.publish(msg)
-        else:
-            self.cmd_pub.publish(Twist())
+        self.cmd_pub.publish(msg)
         self.stopped = True
 
     def final_stop(self, ack_timeout_s: float = 0.5) -> None:

@@ -20,6 +20,18 @@ REQUEST_BUDGET_S = {"lockstep": 1.0, "realtime": REALTIME_REQUEST_BUDGET_S}
 """How long an agent waits for its field answers, by mode: a decision must fit the 0.25 s period
 in real time (et_agent.agent_logic); in lockstep the simulator waits for the agents anyway."""
 
+REALTIME_BUDGET_SHARE = 0.4
+"""Real time, a task with a shorter control period than pushing's 0.25 s (transport: 0.1 s):
+the answer budget is at most this share of the period, so a decision still fits in it."""
+
+
+def request_budget_s(mode: str, control_period_s: float) -> float:
+    """The agents' default answer budget in ``mode`` for a task of ``control_period_s`` [s]."""
+    if mode == "lockstep":
+        return REQUEST_BUDGET_S["lockstep"]
+    return min(REQUEST_BUDGET_S["realtime"], REALTIME_BUDGET_SHARE * control_period_s)
+
+
 STALE_BROADCAST_S = 0.5
 """Real time: an agent stops its robot when no broadcast came for this long [s]."""
 
@@ -58,10 +70,10 @@ def team_robots(num_agents: int, team: int) -> list[str]:
     return [f"robot_{num_agents * team + i}" for i in range(num_agents)]
 
 
-def node_specs(options, num_agents: int) -> list[NodeSpec]:
+def node_specs(options, num_agents: int, control_period_s: float = 0.25) -> list[NodeSpec]:
     """Every node of the graph ``options`` (an :class:`et_graph.graph.GraphOptions`) describes,
     in start order: simulator, one server per team, the recorder (when recording), one agent
-    per robot. ``num_agents`` is the task's N."""
+    per robot. ``num_agents`` is the task's N, ``control_period_s`` its control period."""
     o = options
     policy = str(Path(o.policy).resolve()) if o.policy else ""
     specs = [
@@ -117,7 +129,11 @@ def node_specs(options, num_agents: int) -> list[NodeSpec]:
                 parameters={"output": str(Path(o.record).resolve())},
             )
         )
-    budget_s = o.request_budget_s if o.request_budget_s is not None else REQUEST_BUDGET_S[o.mode]
+    budget_s = (
+        o.request_budget_s
+        if o.request_budget_s is not None
+        else request_budget_s(o.mode, control_period_s)
+    )
     # Lockstep: a step may take long on a loaded machine while the simulator waits; the
     # agents' stale-broadcast stop (for real time) would only add noise there.
     stale_s = o.lockstep_timeout_s if o.mode == "lockstep" else STALE_BROADCAST_S
@@ -189,6 +205,7 @@ __all__ = [
     "node_specs",
     "parameter_arg",
     "params_file_content",
+    "request_budget_s",
     "ros_args",
     "team_namespace",
     "team_robots",

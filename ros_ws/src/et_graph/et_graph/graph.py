@@ -223,7 +223,7 @@ class Graph:
         config = load_task_config(o.task)
         self.config = config
         self.num_agents = config.num_agents
-        specs = node_specs(o, self.num_agents)
+        specs = node_specs(o, self.num_agents, config.timing.control_period_s)
         agent_prefixes, agent_env = None, None
         if o.robot_env_script:
             agent_env = profile_env(o.robot_env_script)
@@ -375,7 +375,10 @@ class Graph:
 
     def wait_ready(self, timeout_s: float = 90.0) -> None:
         """Until services answer and every agent, server and the recorder are connected."""
+        from et_core.tasks import command_spec
+
         n = self.num_agents
+        command = command_spec(self.config)
         deadline = time.monotonic() + timeout_s
         rec = 1 if self.options.record else 0
         count = self.node.count_subscribers
@@ -403,7 +406,7 @@ class Graph:
                     and count(in_namespace(ns, COMM_EVENTS)) >= 1 + rec
                     and count(in_namespace(ns, COMM_COST)) >= 1 + rec
                     and count(in_namespace(ns, EPISODE_RESULT)) >= 1 + rec
-                    and all(count(f"/{r}/cmd_vel") >= 1 + rec for r in robots)
+                    and all(count(f"/{r}/{command.topic}") >= 1 + rec for r in robots)
                 )
             if ready:
                 self.spin_for(1.0)  # let the nodes' own matching settle too
@@ -650,7 +653,7 @@ def read_recording(path: str | Path) -> dict:
 
 def plot_run(
     recording: dict,
-    goal: tuple[float, float],
+    goal: tuple[float, float] | None,
     png: str | Path,
     reports: list[EpisodeReport],
     success_radius_m: float,
@@ -668,16 +671,17 @@ def plot_run(
             xs, ys = zip(*path)
             ok = next((r.success for r in reports if r.episode == episode), None)
             ax.plot(xs, ys, lw=1.5, label=f"episode {episode} ({'success' if ok else 'failure'})")
-    ax.add_patch(
-        plt.Circle(
-            goal,
-            success_radius_m,
-            color="tab:green",
-            alpha=0.2,
-            label=f"goal ({success_radius_m} m)",
+    if goal is not None:  # None: each episode draws its own (transport)
+        ax.add_patch(
+            plt.Circle(
+                tuple(goal),
+                success_radius_m,
+                color="tab:green",
+                alpha=0.2,
+                label=f"goal ({success_radius_m} m)",
+            )
         )
-    )
-    ax.plot(*goal, "g*", ms=12)
+        ax.plot(*goal, "g*", ms=12)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal")

@@ -10,8 +10,7 @@ from et_core.config import load_task_config
 from et_core.evaluate import EVAL_SEED_BASE
 from et_core.policy import load_policy
 from et_core.rollout import run_episodes
-from et_core.tasks import make_env
-from et_core.tasks.pushing.randomization import world_randomization_only
+from et_core.tasks import graph_setting, make_env
 
 from et_graph.graph import Graph, GraphOptions
 
@@ -31,6 +30,8 @@ class Parity:
     cost_equals_fields_returned: bool
     same_cost_share: float
     """Share of episodes with exactly the offline (float64) C."""
+    same_success_share: float
+    """Share of episodes that succeed (or fail) as offline (float64)."""
     offline32_success: float
     offline32_mean_e: float
 
@@ -46,10 +47,10 @@ def measure(
 ) -> Parity:
     """Run ``episodes`` seeded episodes of ``policy_dir`` on ``task`` through the lockstep graph
     and the batched simulator; ``robot_env_script`` runs the robot side in that environment.
-    Offline, a randomized task runs what the graph's world draws from the seeds
-    (:func:`~et_core.tasks.pushing.randomization.world_randomization_only`)."""
+    Offline, the task runs the setting the graph simulates (:func:`et_core.tasks.graph_setting`:
+    pushing-dr, what its world draws from the seeds)."""
     seeds = [seed_base + k for k in range(episodes)]
-    config = world_randomization_only(load_task_config(task))
+    config = graph_setting(load_task_config(task))
     policy = load_policy(policy_dir, config)
     # The graph integrates in float64 (pymunk) and a loaded policy acts in float64: so does
     # et_core.evaluate. The float32 simulator (what training runs) is reported beside it: the
@@ -88,6 +89,10 @@ def measure(
         offline_mean_c=offline.comm_cost.double().mean().item(),
         cost_equals_fields_returned=all(r.comm_cost == r.fields_returned for r in reports),
         same_cost_share=(c_graph == offline.comm_cost).double().mean().item(),
+        same_success_share=(torch.tensor([r.success for r in reports]) == offline.success.cpu())
+        .double()
+        .mean()
+        .item(),
         offline32_success=offline32.success.float().mean().item(),
         offline32_mean_e=offline32.performance.double().mean().item(),
     )

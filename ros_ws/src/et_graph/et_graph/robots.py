@@ -160,7 +160,7 @@ def launch_nodes(run: RobotRun) -> None:
             "-p",
             "snapshot_trigger:=timer",
             "-p",
-            "applied_input_type:=twist",
+            "applied_input_type:=plain",
             "-p",
             "applied_input_topic:=cmd_vel",
             "-p",

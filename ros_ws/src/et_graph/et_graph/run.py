@@ -131,7 +131,7 @@ def main(argv: list[str] | None = None, *, root: Path | None = None) -> int:
         print("recorded:", ", ".join(f"{t} {c}" for t, c in sorted(recording["counts"].items())))
         plot_run(
             recording,
-            tuple(graph.config.episode.goal_m),
+            args.goal or getattr(graph.config.episode, "goal_m", None),  # None: per episode
             out / "run.png",
             reports,
             graph.config.success_radius_m,

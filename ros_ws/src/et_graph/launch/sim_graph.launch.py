@@ -35,7 +35,8 @@ def _nodes(context) -> list[Node]:
         task=arg("task"), policy=arg("policy"), mode=arg("mode"), record=arg("record") or None
     )
     params_file = arg("params_file")
-    specs = node_specs(options, load_task_config(options.task).num_agents)
+    config = load_task_config(options.task)
+    specs = node_specs(options, config.num_agents, config.timing.control_period_s)
     return [
         Node(
             package=spec.package,

@@ -1,8 +1,8 @@
 """The observation server's logic, free of ROS: poses in, snapshots and field answers out.
 
 It keeps one :class:`et_core.mocap.PoseTrack` per body, estimates velocities from the poses,
-freezes a snapshot per control step (broadcast b and every robot's fields, via the batched
-simulator's own code), answers field requests with exactly the requested values, and counts the
+freezes a snapshot per control step (broadcast b and every robot's fields, via the task's
+snapshot builder from the registry: the batched simulator's own formulas), answers field requests with exactly the requested values, and counts the
 communication cost of eq. (10). Time is always passed in (seconds of the node clock).
 """
 
@@ -16,10 +16,11 @@ from enum import Enum
 from typing import Any
 
 import numpy as np
+from et_core.config import TaskConfig
 from et_core.layout import MASKED_VALUE
 from et_core.mocap import PoseRejected, PoseTrack
-from et_core.tasks.pushing.config import PushingConfig
-from et_core.tasks.pushing.estimate import SnapshotBuilder, WorldEstimate
+from et_core.tasks import make_snapshot_builder
+from et_core.tasks.graph import BodyEstimate
 
 
 @dataclass
@@ -79,7 +80,7 @@ class ObservationServer:
 
     def __init__(
         self,
-        config: PushingConfig,
+        config: TaskConfig,
         body_names: list[str],
         velocity_window: int = 2,
         stale_after_s: float = 0.5,
@@ -97,12 +98,14 @@ class ObservationServer:
         self.tracks = {
             name: PoseTrack(window=velocity_window, limits=config.mocap) for name in body_names
         }
-        self.builder = SnapshotBuilder(config)
+        self.builder = make_snapshot_builder(config)
         self.layout = self.builder.layout
         self.applied_input = np.zeros((self.num_agents, 2))
         self.stale_after_s = stale_after_s
         self.snapshot: Snapshot | None = None
         self.episode = 0
+        self.seed: int | None = None
+        """The running episode's seed (None: not told, e.g. robot mode's timer episodes)."""
         self.ledger = CostLedger()
         self.rejections: dict[tuple[str, str], int] = {}
         """``(body, reason) -> count`` of rejected pose samples (reasons: REJECTION_REASONS)."""
@@ -119,9 +122,11 @@ class ObservationServer:
         """Per endpoint: rejected requests beyond the per-step budget (answered, not published)."""
 
     # ---- inputs ---------------------------------------------------------------------------
-    def reset(self, episode: int) -> None:
-        """New episode: forget poses, snapshot and costs."""
-        self.episode = episode
+    def reset(self, episode: int, seed: int | None = None) -> None:
+        """New episode (``seed``: its seed, which decides the goal where the task draws one):
+        forget poses, snapshot and costs."""
+        self.episode, self.seed = episode, seed
+        self.builder.reset(seed)
         for track in self.tracks.values():
             track.clear()
         self.applied_input[:] = 0.0
@@ -190,20 +195,8 @@ class ObservationServer:
                 raise ValueError(f"no pose of '{name}' received yet")
             if stamp_s - track.last_stamp > self.stale_after_s:
                 stale.append(name)
-            estimates.append(track.estimate())
-        (p_xy, p_yaw, p_v, p_w), robots = estimates[0], estimates[1:]
-        world = WorldEstimate(
-            payload_xy=p_xy,
-            payload_yaw=p_yaw,
-            payload_velocity=p_v,
-            payload_yaw_rate=p_w,
-            robot_xy=np.array([r[0] for r in robots]),
-            robot_yaw=np.array([r[1] for r in robots]),
-            robot_velocity=np.array([r[2] for r in robots]),
-            robot_yaw_rate=np.array([r[3] for r in robots]),
-            applied_input=self.applied_input.copy(),
-        )
-        broadcast, fields = self.builder.build(world)
+            estimates.append(BodyEstimate.of(track.estimate()))
+        broadcast, fields = self.builder.build(estimates, self.applied_input.copy())
         self.snapshot = Snapshot(self.episode, step, stamp_s, broadcast, fields, stale)
         return self.snapshot
 
@@ -417,11 +410,15 @@ class ServerState:
     """Per body, the samples ``(stamp_s, x_m, y_m, yaw_rad)`` its velocity estimate used at the
     last save (oldest first). Without them a restarted server's first snapshot would say every
     body stands still: in lockstep it gets only the step's re-sent pose before it freezes."""
+    seed: int | None = None
+    """The episode's seed (None: not known)."""
 
     @classmethod
     def of(cls, server: ObservationServer, started_s: float | None = None) -> ServerState:
         poses = {name: track.history() for name, track in server.tracks.items()}
-        return cls(server.episode, server.ledger, server.builder.goal_m, started_s, poses)
+        return cls(
+            server.episode, server.ledger, server.builder.goal_m, started_s, poses, server.seed
+        )
 
     def step_at(self, now_s: float, period_s: float) -> int:
         """The control step a timer-driven episode is at ``now_s`` (the next to freeze)."""
@@ -437,6 +434,7 @@ class ServerState:
             "goal_m": self.goal_m,
             "started_s": self.started_s,
             "poses": {name: [list(sample) for sample in s] for name, s in self.poses.items()},
+            "seed": self.seed,
         }
         tmp = f"{path}.tmp"
         with open(tmp, "w") as stream:
@@ -449,7 +447,7 @@ class ServerState:
         try:
             with open(path) as stream:
                 state = json.load(stream)
-            goal, started = state.get("goal_m"), state.get("started_s")
+            goal, started, seed = state.get("goal_m"), state.get("started_s"), state.get("seed")
             poses = {
                 str(name): [_pose_sample(sample) for sample in samples]
                 for name, samples in state.get("poses", {}).items()
@@ -460,6 +458,7 @@ class ServerState:
                 None if goal is None else (float(goal[0]), float(goal[1])),
                 None if started is None else float(started),
                 poses,
+                None if seed is None else int(seed),
             )
         except (OSError, ValueError, KeyError, TypeError, IndexError, AttributeError) as error:
             raise ValueError(f"cannot resume from {path}: {error}") from error
@@ -469,7 +468,7 @@ class ServerState:
         history). Poses the server received before it knew the episode are kept, after the
         saved ones they follow; a saved sample its track now rejects is left out."""
         held = {name: track.history() for name, track in server.tracks.items()}
-        server.reset(self.episode)
+        server.reset(self.episode, self.seed)
         server.ledger = self.ledger
         if self.goal_m is not None:
             server.builder.set_goal(*self.goal_m)

@@ -35,12 +35,14 @@ from et_core.names import (
     TICK,
     request_service,
 )
+from et_core.tasks import command_spec
 from et_interfaces.msg import CommCost, CommEvent, PayloadBroadcast, StepTick
 from et_interfaces.srv import RequestFields, ResetEpisode, SetGoal
+from et_ros.commands import codec
 from et_ros.main import run_nodes
 from et_ros.params import described
 from et_ros.qos import RELIABLE, RELIABLE_PUBLISHED
-from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
@@ -92,7 +94,12 @@ PARAMETERS = {
     "pose_suffix": ("see mocap_prefix",),
     "robot_names": ("the robots, in agent order",),
     "payload_name": ("the payload's mocap body name",),
-    "applied_input_topic": ("the robots' applied inputs: /<robot>/<applied_input_topic>",),
+    "applied_input_topic": (
+        (
+            "the robots' applied inputs: /<robot>/<applied_input_topic> ('' = the task's: "
+            "applied_cmd_vel for pushing, applied_wrench for transport)"
+        ),
+    ),
     "snapshot_timeout_s": (
         "freeze a step's snapshot after this long even without every pose [s]",
         0.001,
@@ -125,7 +132,12 @@ PARAMETERS = {
     "snapshot_trigger": (
         "tick: freeze on the simulator's tick; timer: every control period (robot mode)",
     ),
-    "applied_input_type": ("twist or twist_stamped",),
+    "applied_input_type": (
+        (
+            "stamped (the task's command kind with a header: TwistStamped, WrenchStamped) or plain "
+            "(Twist, Wrench: stamped on arrival)"
+        ),
+    ),
     "resend_after_s": (
         "re-send the broadcast to agents that have not asked yet after this long [s]",
         0.001,
@@ -146,7 +158,9 @@ class ServerNode(Node):
         suffix = p("pose_suffix", "pose").value
         self.robot_names = list(p("robot_names", [f"robot_{i}" for i in range(n)]).value)
         payload = p("payload_name", "payload").value
-        applied_topic = p("applied_input_topic", "applied_cmd_vel").value
+        command = command_spec(self.config)
+        self.codec = codec(command.kind)
+        applied_topic = p("applied_input_topic", "").value or command.applied_topic
         self.freeze_trigger = FreezeTrigger(float(p("snapshot_timeout_s", 0.5).value))
         # A team's mocap poses are shifted by its origin in a shared world; its policy works in
         # the team frame.
@@ -198,17 +212,16 @@ class ServerNode(Node):
         self.trigger = p("snapshot_trigger", "tick").value
         if self.trigger not in ("tick", "timer"):
             raise ValueError(f"snapshot_trigger must be tick or timer, got {self.trigger!r}")
-        applied_type = p("applied_input_type", "twist_stamped").value
-        if applied_type not in ("twist", "twist_stamped"):
-            raise ValueError(
-                f"applied_input_type must be twist or twist_stamped, got {applied_type!r}"
-            )
+        applied_type = p("applied_input_type", "stamped").value
+        if applied_type not in ("stamped", "plain"):
+            raise ValueError(f"applied_input_type must be stamped or plain, got {applied_type!r}")
+        self.applied_stamped = applied_type == "stamped"
         for index, name in enumerate(self.robot_names):
             self.create_subscription(
-                Twist if applied_type == "twist" else TwistStamped,
+                self.codec.stamped if self.applied_stamped else self.codec.message,
                 f"/{name}/{applied_topic}",
                 lambda msg, i=index: self.on_applied(i, msg),
-                RELIABLE if applied_type == "twist_stamped" else 10,
+                RELIABLE if self.applied_stamped else 10,
             )
         self.timer_step: int | None = None
         self.timer_started_s: float | None = None
@@ -328,7 +341,7 @@ class ServerNode(Node):
         return True
 
     def on_reset(self, request: ResetEpisode.Request, response: ResetEpisode.Response):
-        self.logic.reset(int(request.episode))
+        self.logic.reset(int(request.episode), int(request.seed))
         self.was_reset = True
         if self.trigger == "timer":
             # Keep the robots' last poses: a real mocap stream does not restart with an episode.
@@ -421,14 +434,12 @@ class ServerNode(Node):
         self.diagnostics_pub.publish(array)
 
     def on_applied(self, index: int, msg) -> None:
-        twist = msg.twist if isinstance(msg, TwistStamped) else msg
-        error = self.logic.on_applied_input(index, twist.linear.x, twist.angular.z)
+        error = self.logic.on_applied_input(index, *self.codec.decode(msg))
         if error:
             self.get_logger().warning(error, throttle_duration_sec=1.0)
             return
-        stamped = isinstance(msg, TwistStamped)
         now = self.now_s()
-        self.applied_stamp[index] = stamp_seconds(msg.header.stamp) if stamped else now
+        self.applied_stamp[index] = stamp_seconds(msg.header.stamp) if self.applied_stamped else now
         if self.freeze_trigger.tick is not None:
             self.try_freeze()
 

@@ -1,4 +1,5 @@
-"""The simulator node's logic, free of ROS: episodes, commands, failure and mocap samples.
+"""The simulator node's logic, free of ROS: episodes, commands, failure and mocap samples,
+for any task: its world comes from the task registry (:func:`et_core.tasks.make_world`).
 
 Time is passed in and kept as simulation seconds. An episode starts at ``start_s`` and its
 control step k begins at ``start_s + k * control_period``. Dynamics advance one substep at a
@@ -13,10 +14,8 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 import numpy as np
-from et_core.tasks.pushing.config import PushingConfig
-from et_core.tasks.pushing.randomization import NO_FAILURE, EpisodeDraw
-
-from et_sim.world import PushingWorld
+from et_core.config import TaskConfig
+from et_core.tasks import make_world
 
 
 @dataclass
@@ -32,27 +31,27 @@ class EpisodeOutcome:
     lost_agents: list[int] = field(default_factory=list)
 
 
-class PushingSimulation:
-    """Episodes of the pushing task on a :class:`PushingWorld`."""
+class Simulation:
+    """Episodes of a task on its world (:class:`et_core.tasks.graph.TaskWorld`)."""
 
     def __init__(
         self,
-        config: PushingConfig,
+        config: TaskConfig,
         contact_model: str = "spring",
         failure_enabled: bool | None = None,
     ) -> None:
         self.config = config
-        self.world = PushingWorld(config, contact_model)
+        self.world = make_world(config, contact_model=contact_model)
         self.period = config.timing.control_period_s
         self.substeps = config.timing.substeps
         self.dt = config.timing.dynamics_dt_s
-        self.failure_enabled = (
-            config.failure.enabled if failure_enabled is None else failure_enabled
-        )
-        """False: no robot ever fails (the node's ``failure:=disabled``)."""
-        self.draw: EpisodeDraw | None = None
-        """The episode's hidden parameters (which robot fails, when; its physics), drawn from
-        its seed as the batched simulator draws them; None before the first reset."""
+        self.failure_enabled = True if failure_enabled is None else failure_enabled
+        """False: no robot ever fails (the node's ``failure:=disabled``); otherwise the world
+        draws the task's failure from the episode's seed, as the batched simulator does."""
+        self.goal_override: tuple[float, float] | None = None
+        """A goal set by the operator (``SetGoal``): every following episode's, instead of the
+        task's (or the episode's draw)."""
+        self._u_low, self._u_high = self.world.control_bounds()
         self.active = False
         self.episode = 0
         self.seed = 0
@@ -67,14 +66,24 @@ class PushingSimulation:
     @property
     def failure_step(self) -> int | None:
         """First control step of this episode's failure (None: no robot fails)."""
-        draw = self.draw
-        if draw is None or not self.failure_enabled or draw.failed_robot == NO_FAILURE:
-            return None
-        return draw.failure_step
+        failure = self.world.failure() if self.active and self.failure_enabled else None
+        return None if failure is None else failure[1]
+
+    @property
+    def failed_robot(self) -> int | None:
+        """The robot whose actuator fails this episode (None: none)."""
+        failure = self.world.failure() if self.active and self.failure_enabled else None
+        return None if failure is None else failure[0]
+
+    def set_goal(self, goal_m: tuple[float, float]) -> None:
+        """The operator's goal, from now on (this episode and the following)."""
+        self.goal_override = goal_m
+        self.world.goal_m = goal_m
 
     def reset(self, seed: int, episode: int, start_s: float) -> None:
         self.world.reset(seed)
-        self.draw = self.world.draw
+        if self.goal_override is not None:
+            self.world.goal_m = self.goal_override
         self.seed, self.episode, self.start_s = seed, episode, start_s
         self.step = self.substep = 0
         self.performance = 0.0
@@ -108,13 +117,11 @@ class PushingSimulation:
     def applied_inputs(self, commands: np.ndarray) -> np.ndarray:
         """What the robots apply: commands clamped to the bounds, zero for the failed robot
         (from the failure step on) and for robots whose agent is lost."""
-        robots = self.config.robots
         u = np.array(commands, dtype=np.float64).reshape(self.config.num_agents, 2)
         u = np.where(np.isfinite(u), u, 0.0)
-        u[:, 0] = np.clip(u[:, 0], -robots.max_speed_mps, robots.max_speed_mps)
-        u[:, 1] = np.clip(u[:, 1], -robots.max_turn_rate_radps, robots.max_turn_rate_radps)
+        u = np.clip(u, self._u_low, self._u_high)
         if self.failure_step is not None and self.step >= self.failure_step:
-            u[self.draw.failed_robot] = 0.0
+            u[self.failed_robot] = 0.0
         for agent in self.lost:
             u[agent] = 0.0
         return u
@@ -203,7 +210,7 @@ class LockstepBarrier:
     An agent silent for the node's timeout is declared lost (:meth:`declare_lost`); its robot
     applies zero (the simulation's ``lost`` set) until it answers again."""
 
-    def __init__(self, sim: PushingSimulation) -> None:
+    def __init__(self, sim: Simulation) -> None:
         self.sim = sim
         self.acks: dict[int, np.ndarray] = {}
         """Agent index -> its ``(2,)`` command for the current step."""

@@ -1,11 +1,14 @@
-"""Simulator node: the pushing world, published the way a motion-capture driver publishes it.
+"""Simulator node: a task's world, published the way a motion-capture driver publishes it.
 
 Publishes every body's pose as ``geometry_msgs/PoseStamped`` on ``<mocap_prefix>/<body>/pose``
 (frame ``world``, best-effort sensor QoS, ``mocap_rate_hz``), ``/clock``, one
 ``et_interfaces/StepTick`` per control step once that step's poses are out, the inputs the
-robots actually applied (``/<robot>/applied_cmd_vel``, ``TwistStamped`` stamped with the step
-time) and an ``EpisodeResult`` per episode. Takes commands on ``/<robot>/cmd_vel``
-(``geometry_msgs/Twist``) and, in lockstep, the agents' ``/et/agent_steps``.
+robots actually applied (``/<robot>/<applied_topic>``, the task's command kind stamped with the
+step time: pushing ``TwistStamped`` on ``applied_cmd_vel``, transport ``WrenchStamped`` on
+``applied_wrench``) and an ``EpisodeResult`` per episode. Takes commands on
+``/<robot>/<topic>`` (pushing ``geometry_msgs/Twist`` on ``cmd_vel``, transport ``Wrench`` on
+``cmd_wrench``: :func:`et_core.tasks.command_spec`) and, in lockstep, the agents'
+``/et/agent_steps``. The world is the task's (:func:`et_core.tasks.make_world`).
 
 Modes: ``lockstep`` advances one control period once every live agent has answered the current
 step (an agent silent for ``lockstep_timeout_s`` of wall time is declared lost: its robot stops);
@@ -32,12 +35,15 @@ from et_core.names import (
     absolute,
     in_namespace,
 )
+from et_core.tasks import command_spec
+from et_core.tasks.graph import body_names
 from et_interfaces.msg import AgentStep, EpisodeResult, PayloadBroadcast, StepTick
 from et_interfaces.srv import ResetEpisode, SetGoal
+from et_ros.commands import codec
 from et_ros.main import run_nodes
 from et_ros.params import described
 from et_ros.qos import RELIABLE, RELIABLE_PUBLISHED
-from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -48,7 +54,7 @@ from et_sim.sim_logic import (
     AckOutcome,
     LockstepBarrier,
     PoseCorruptor,
-    PushingSimulation,
+    Simulation,
     fresh_commands,
     mocap_stamps,
 )
@@ -69,7 +75,7 @@ class Team:
     payload_name: str
     robot_names: list[str]
     origin_y_m: float
-    sim: PushingSimulation
+    sim: Simulation
     pose_pubs: dict = field(default_factory=dict)
     applied_pubs: list = field(default_factory=list)
     tick_pub: object = None
@@ -87,7 +93,7 @@ class Team:
 # Every parameter, described (et_ros.params): read once at start-up, so all are read-only;
 # rclpy refuses a value outside a (low, high) range at declaration, so no bound is rechecked.
 PARAMETERS = {
-    "task": ("task name or task YAML path (pushing)",),
+    "task": ("task name or task YAML path (any registered task: pushing, transport, ...)",),
     "mode": ("lockstep (wait for every agent each step) or realtime",),
     "speed": ("realtime: multiple of real time", 0.01, 100.0),
     "mocap_rate_hz": ("mocap pose rate per body [Hz]", 1.0, 10000.0),
@@ -144,6 +150,8 @@ class SimNode(Node):
         spacing = float(p("team_spacing_m", SIM_DEFAULTS["team_spacing_m"]).value)
         self.config = load_task_config(task)
         n = self.config.num_agents
+        command = command_spec(self.config)
+        self.codec = codec(command.kind)
         robot_names = list(p("robot_names", [f"robot_{i}" for i in range(n)]).value)
         payload_name = p("payload_name", "payload").value
         self.publish_clock = bool(p("publish_clock", True).value)
@@ -188,10 +196,10 @@ class SimNode(Node):
                 payload_name=payload_name if single else f"payload_{t}",
                 robot_names=robot_names if single else [f"robot_{n * t + i}" for i in range(n)],
                 origin_y_m=t * spacing,
-                sim=PushingSimulation(self.config, contact_model, failure_enabled),
+                sim=Simulation(self.config, contact_model, failure_enabled),
             )
             bodies = [team.payload_name, *team.robot_names]
-            world_keys = ["payload"] + [f"robot_{i}" for i in range(n)]
+            world_keys = body_names(n)
             team.pose_pubs = {
                 key: self.create_publisher(PoseStamped, f"{prefix}/{name}/pose", pose_qos)
                 for key, name in zip(world_keys, bodies)
@@ -203,15 +211,17 @@ class SimNode(Node):
                 EpisodeResult, in_namespace(team.namespace, EPISODE_RESULT), RELIABLE_PUBLISHED
             )
             team.applied_pubs = [
-                self.create_publisher(TwistStamped, f"/{name}/applied_cmd_vel", RELIABLE_PUBLISHED)
+                self.create_publisher(
+                    self.codec.stamped, f"/{name}/{command.applied_topic}", RELIABLE_PUBLISHED
+                )
                 for name in team.robot_names
             ]
             team.commands = np.zeros((n, 2))
             team.command_stamp = [None] * n
             for index, name in enumerate(team.robot_names):
                 self.create_subscription(
-                    Twist,
-                    f"/{name}/cmd_vel",
+                    self.codec.message,
+                    f"/{name}/{command.topic}",
                     lambda msg, tm=team, i=index: self.on_cmd_vel(tm, i, msg),
                     10,
                 )
@@ -313,11 +323,9 @@ class SimNode(Node):
             self.publish_poses(stamp, sim.world.poses(), team)
         applied = sim.world.applied_input
         for index, pub in enumerate(team.applied_pubs):
-            msg = TwistStamped()
+            msg = self.codec.encode(applied[index], stamped=True)
             msg.header.stamp = self.stamp(stamp)
             msg.header.frame_id = team.robot_names[index]
-            msg.twist.linear.x = float(applied[index, 0])
-            msg.twist.angular.z = float(applied[index, 1])
             pub.publish(msg)
         tick = StepTick(episode=sim.episode, step=sim.step, done=sim.done)
         tick.header.stamp = self.stamp(stamp)
@@ -385,15 +393,15 @@ class SimNode(Node):
             self.get_logger().warning(f"set_goal refused: {problem}")
             return response
         for team in self.teams:
-            team.sim.world.goal_m = goal  # in the team's frame
+            team.sim.set_goal(goal)  # in the team's frame
         response.success, response.message = True, f"goal set to {goal} m"
         self.get_logger().info(response.message)
         return response
 
-    def on_cmd_vel(self, team: Team, index: int, msg: Twist) -> None:
-        values = (msg.linear.x, msg.angular.z)
+    def on_cmd_vel(self, team: Team, index: int, msg) -> None:
+        values = self.codec.decode(msg)
         if not all(math.isfinite(v) for v in values):
-            self.get_logger().warning(f"ignoring non-finite cmd_vel of {team.robot_names[index]}")
+            self.get_logger().warning(f"ignoring non-finite command of {team.robot_names[index]}")
             return
         team.commands[index] = values
         team.command_stamp[index] = self.steady_s()

@@ -10,6 +10,11 @@ A task is one folder ``et_core/tasks/<task>/`` and one entry of :data:`TASKS`. T
   by :func:`et_core.config.load_task_config` (``SHIPPED_CONFIGS`` globs ``tasks/*/*.yaml``);
 - ``env.py``: its batched environment, a :class:`et_core.tasks.base.TaskEnv`;
 - ``heuristic.py``: its scripted controller, ``env -> (B, N, A)`` actions;
+- for the ROS graph (:mod:`et_core.tasks.graph` says what each must do): ``world.py``, its
+  physics for the simulator node, one episode at a time; ``estimate.py``, its snapshot builder
+  (b and the fields from the mocap estimates, numpy only) for the server and the peers; and
+  in the entry, the command its agents send (``CommandSpec``) and the setting the graph
+  simulates (``graph_setting``);
 - whatever else only it uses (pushing: ``physics.py``, ``fields.py``, ``estimate.py``,
   ``randomization.py``).
 
@@ -27,6 +32,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from et_core.config import TaskConfig, load_task_config
+from et_core.tasks.graph import CommandSpec, SnapshotBuilder, TaskWorld
 from et_core.tasks.pushing.config import PushingConfig
 from et_core.tasks.transport.config import TransportConfig
 
@@ -34,6 +40,10 @@ if TYPE_CHECKING:  # torch only where an env is built: not at import time
     import torch
 
     from et_core.tasks.base import TaskEnv
+
+
+TWIST_COMMAND = CommandSpec("twist", "cmd_vel", "applied_cmd_vel")
+"""Differential-drive robots' velocity commands (pushing)."""
 
 
 def _load(reference: str) -> Any:
@@ -59,6 +69,16 @@ class Task:
     """``MADDPGConfig`` values of the paper's table for this task (batch and buffer sizes)."""
     env_options: tuple[str, ...] = ()
     """Keyword options of ``make_env`` that this env accepts (e.g. ``compile``)."""
+    world_path: str = ""
+    """``"module:class"`` of its world for the graph's simulator node (a :class:`TaskWorld`:
+    pymunk or torch allowed, the simulator node has both)."""
+    snapshot_path: str = ""
+    """``"module:class"`` of its :class:`SnapshotBuilder` (numpy only: the robot profile)."""
+    command: CommandSpec = TWIST_COMMAND
+    """The message its agents' control inputs travel in."""
+    graph_setting_path: str = ""
+    """``"module:function"`` ``config -> config``: the setting the graph simulates, offline
+    (pushing-dr: the world's draws only, ``world_randomization_only``); empty: the config."""
 
     @property
     def env_class(self) -> type[TaskEnv]:
@@ -78,6 +98,9 @@ TASKS: dict[str, Task] = {
         env_path="et_core.tasks.transport.env:TransportEnv",
         heuristic_path="et_core.tasks.transport.heuristic:transport_heuristic",
         trainer_defaults={"batch_size": 256, "buffer_size": 1_000_000},  # Table I
+        world_path="et_core.tasks.transport.world:TransportWorld",
+        snapshot_path="et_core.tasks.transport.estimate:TransportSnapshotBuilder",
+        command=CommandSpec("wrench", "cmd_wrench", "applied_wrench"),
     ),
     "pushing": Task(
         "pushing",
@@ -86,6 +109,9 @@ TASKS: dict[str, Task] = {
         heuristic_path="et_core.tasks.pushing.heuristic:pushing_heuristic",
         trainer_defaults={"batch_size": 4096, "buffer_size": 2_000_000},  # Table II
         env_options=("compile",),
+        world_path="et_core.tasks.pushing.world:PushingWorld",
+        snapshot_path="et_core.tasks.pushing.estimate:PushingSnapshotBuilder",
+        graph_setting_path="et_core.tasks.pushing.randomization:world_randomization_only",
     ),
 }
 
@@ -129,10 +155,51 @@ def make_env(
     )
 
 
+def _task_of(config: TaskConfig | str) -> tuple[TaskConfig, Task]:
+    if isinstance(config, str):
+        config = load_task_config(config)
+    return config, task_named(getattr(config, "task", None))
+
+
+def make_world(config: TaskConfig | str, **options: Any) -> TaskWorld:
+    """The graph simulator's world of a task config (imports pymunk/torch as the task needs);
+    ``options``: the world's own (pushing: ``contact_model``)."""
+    config, task = _task_of(config)
+    return _load(task.world_path)(config, **options)
+
+
+def make_snapshot_builder(config: TaskConfig | str) -> SnapshotBuilder:
+    """The snapshot builder of a task config (numpy only)."""
+    config, task = _task_of(config)
+    return _load(task.snapshot_path)(config)
+
+
+def command_spec(config: TaskConfig | str) -> CommandSpec:
+    """How the agents of a task config command their robots."""
+    return _task_of(config)[1].command
+
+
+def graph_setting(config: TaskConfig | str) -> TaskConfig:
+    """The config offline that the graph simulates (``python -m et_core.evaluate
+    --graph-setting``): the task's ``graph_setting`` of it, or the config itself."""
+    config, task = _task_of(config)
+    return _load(task.graph_setting_path)(config) if task.graph_setting_path else config
+
+
 def heuristic_for(env: TaskEnv) -> Callable[[torch.Tensor, TaskEnv], torch.Tensor]:
     """The scripted controller of an env's task, as an ``(obs, env) -> actions`` policy."""
     heuristic = task_named(env.config.task).heuristic
     return lambda obs, e: heuristic(e)
 
 
-__all__ = ["TASKS", "Task", "heuristic_for", "make_env", "task_named"]
+__all__ = [
+    "TASKS",
+    "Task",
+    "command_spec",
+    "graph_setting",
+    "heuristic_for",
+    "make_env",
+    "make_snapshot_builder",
+    "make_world",
+    "task_named",
+]

@@ -1,20 +1,21 @@
 """Pushing's observation outside the batched simulator (the ROS graph, a real robot).
 
 The graph's server must build exactly what :class:`et_core.tasks.pushing.env.PushingEnv`
-builds. It does so through this module: :class:`SnapshotBuilder` turns one estimated world
-state (:class:`WorldEstimate`) into the broadcast b and every agent's fields with the batched
-env's own formulas (:mod:`et_core.tasks.pushing.fields`, in numpy: no torch import, so the robot
-profile's server runs without torch); the agents lay out ``O_i`` with
-:func:`et_core.layout.assemble_observation`, as ``TaskEnv.observe`` does.
+builds. It does so through :class:`PushingSnapshotBuilder`: the broadcast b and every agent's
+fields from the bodies' estimates with the batched env's own formulas
+(:mod:`et_core.tasks.pushing.fields`, in numpy: no torch import, so the robot profile's server
+runs without torch); the agents lay out ``O_i`` with :func:`et_core.layout.assemble_observation`,
+as ``TaskEnv.observe`` does.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from et_core.layout import FieldLayout
+from et_core.tasks.graph import BodyEstimate, SnapshotBuilder
 from et_core.tasks.pushing.config import PushingConfig
 from et_core.tasks.pushing.fields import BROADCAST_LABELS, FIELD_LAYOUT, broadcast_of, fields_of
 
@@ -42,50 +43,68 @@ class WorldEstimate:
     applied_input: np.ndarray
     """``(N, 2)`` the inputs the robots last applied [u_v m/s, u_omega rad/s]."""
 
+    def bodies(self) -> list[BodyEstimate]:
+        """Every body's estimate, payload first (what a snapshot builder takes)."""
+        payload = BodyEstimate(
+            np.asarray(self.payload_xy, float),
+            float(self.payload_yaw),
+            np.asarray(self.payload_velocity, float),
+            float(self.payload_yaw_rate),
+        )
+        robots = [
+            BodyEstimate(np.asarray(xy, float), float(yaw), np.asarray(v, float), float(w))
+            for xy, yaw, v, w in zip(
+                self.robot_xy, self.robot_yaw, self.robot_velocity, self.robot_yaw_rate
+            )
+        ]
+        return [payload, *robots]
 
-class SnapshotBuilder:
-    """Broadcast b and agent fields from a :class:`WorldEstimate`, by the batched env's formulas.
 
-    The estimate is already measured: no simulated noise, latency or loss on top (the config's
-    randomization is the training's, not the graph's)."""
+def _array(value) -> np.ndarray:
+    return np.asarray(value, dtype=np.float64)
+
+
+class PushingSnapshotBuilder(SnapshotBuilder):
+    """Pushing's b and fields from body estimates, by the batched env's formulas. The goal is
+    the task's (or the operator's, :meth:`set_goal`), as on real robots."""
+
+    layout = FIELD_LAYOUT
+    broadcast_labels = BROADCAST_LABELS
 
     def __init__(self, config: PushingConfig) -> None:
-        self.layout: FieldLayout = FIELD_LAYOUT
-        self.broadcast_labels = BROADCAST_LABELS
-        self._goal = np.asarray(config.episode.goal_m, dtype=np.float64)
-        self.goal_m: tuple[float, float] | None = None
-        """The goal set with :meth:`set_goal` (None: the task's)."""
+        super().__init__(config.episode.goal_m)
 
-    def set_goal(self, x_m: float, y_m: float) -> None:
-        """Use goal (x, y) [m] instead of the task's in the broadcast's x*^B."""
-        self._goal = np.array([x_m, y_m], dtype=np.float64)
-        self.goal_m = (float(x_m), float(y_m))
-
-    def build(self, world: WorldEstimate) -> tuple[np.ndarray, np.ndarray]:
-        """Returns ``b (len(broadcast_labels),)`` and ``fields (N, D)``."""
-
-        def a(value) -> np.ndarray:
-            return np.asarray(value, dtype=np.float64)
-
-        broadcast = broadcast_of(
-            a(world.payload_xy),
-            a(world.payload_velocity),
-            a(world.payload_yaw),
-            a(world.payload_yaw_rate),
-            self._goal,
-            np,
+    def broadcast(self, payload: BodyEstimate) -> np.ndarray:
+        return np.asarray(
+            broadcast_of(
+                _array(payload.xy),
+                _array(payload.velocity),
+                _array(payload.yaw),
+                _array(payload.yaw_rate),
+                self.goal,
+                np,
+            )
         )
-        fields = fields_of(
-            a(world.payload_xy),
-            a(world.payload_yaw),
-            a(world.robot_xy),
-            a(world.robot_velocity),
-            a(world.robot_yaw),
-            a(world.robot_yaw_rate),
-            a(world.applied_input),
-            np,
+
+    def fields(
+        self,
+        payload: BodyEstimate,
+        robots: Sequence[BodyEstimate],
+        applied_input: np.ndarray,
+        indices: Sequence[int],
+    ) -> np.ndarray:
+        return np.asarray(
+            fields_of(
+                payload.xy,
+                _array(payload.yaw),
+                np.array([r.xy for r in robots], dtype=np.float64).reshape(-1, 2),
+                np.array([r.velocity for r in robots], dtype=np.float64).reshape(-1, 2),
+                np.array([r.yaw for r in robots], dtype=np.float64),
+                np.array([r.yaw_rate for r in robots], dtype=np.float64),
+                np.asarray(applied_input, dtype=np.float64).reshape(-1, 2),
+                np,
+            )
         )
-        return np.asarray(broadcast), np.asarray(fields)
 
 
-__all__ = ["SnapshotBuilder", "WorldEstimate"]
+__all__ = ["PushingSnapshotBuilder", "WorldEstimate"]

@@ -1,7 +1,7 @@
 """Pushing's batched contact and drive steps: penalty springs between the robots and the
 square payload and between robots, and the unicycle robots' bounded wheel force. The payload's
 own step on the floor is the shared :func:`et_core.physics.integrate_payload`; the graph's
-pymunk world (``et_sim.world``) applies these same forces.
+pymunk world (``et_core.tasks.pushing.world``) applies these same forces.
 
 All functions are pure tensor code (no Python loops over the batch), so they run on CPU or GPU
 unchanged. Conventions: B batch, N robots, SI units.

@@ -157,7 +157,7 @@ def world_randomization_only(config: PushingConfig) -> PushingConfig:
     """``config`` with only the world's randomization: the failure, the physics and the robot
     starts, drawn per episode as before. The goal is the nominal one and the agents measure
     exactly, at once, and lose no answer. This is what the ROS graph's simulator draws from an
-    episode's seed (``et_sim.world``): there the goal is the operator's, and noise, latency and
+    episode's seed (``et_core.tasks.pushing.world``): there the goal is the operator's, and noise, latency and
     lost answers are the graph's own, not the config's. Lockstep graph episodes therefore equal
     offline episodes of this config. A ValueError for another task's config: only pushing has
     this setting."""

@@ -1,6 +1,6 @@
 """The transport task's config schema (``transport.yaml`` in this folder is its paper setting).
 
-The shared sections (timing, payload, comm) and the strict loader are :mod:`et_core.config`'s.
+The shared sections (timing, payload, comm, mocap) and the strict loader are :mod:`et_core.config`'s.
 """
 
 from __future__ import annotations
@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 from et_core.config import (
     CommConfig,
+    MocapConfig,
     PayloadConfig,
     TimingConfig,
     non_negative,
@@ -65,6 +66,8 @@ class TransportConfig:
     """An episode succeeds when the final payload position is within this distance of x* [m]."""
     gravity_mps2: float = 9.81
     """Gravitational acceleration [m/s^2] (for mu * m * g)."""
+    mocap: MocapConfig = MocapConfig()  # noqa: RUF009 - frozen (et_core.config), so shared safely
+    """Plausibility of the graph's mocap poses (the server's checks; training never sees it)."""
 
     @property
     def num_agents(self) -> int:
@@ -79,6 +82,7 @@ class TransportConfig:
         self.comm.validate("comm")
         positive(self.success_radius_m, "success_radius_m")
         positive(self.gravity_mps2, "gravity_mps2")
+        self.mocap.validate("mocap")
 
 
 __all__ = ["TransportAgentsConfig", "TransportConfig", "TransportGoalConfig"]

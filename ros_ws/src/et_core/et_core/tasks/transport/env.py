@@ -9,43 +9,33 @@ Broadcast b = [x (2), v (2), theta, omega, x* (2)].
 
 from __future__ import annotations
 
-import math
-
 import torch
 
-from et_core.geometry import wrap_angle
-from et_core.layout import FieldLayout
 from et_core.physics import integrate_payload
-from et_core.seeding import episode_generator
 from et_core.tasks.base import TaskEnv
 from et_core.tasks.transport.config import TransportConfig
-
-
-def attachment_points(num_agents: int, side_m: float) -> torch.Tensor:
-    """``(N, 2)`` attachment points in the payload frame [m]: rays at angles 2*pi*k/N from the
-    centre, cut at the square's edge (N = 4 gives the four edge midpoints)."""
-    half = side_m / 2
-    points = []
-    for k in range(num_agents):
-        angle = 2 * math.pi * k / num_agents
-        c, s = math.cos(angle), math.sin(angle)
-        scale = half / max(abs(c), abs(s))
-        points.append((scale * c, scale * s))
-    return torch.tensor(points, dtype=torch.float64)
+from et_core.tasks.transport.episode import attachment_points, draw_episode
+from et_core.tasks.transport.fields import (
+    BROADCAST_LABELS,
+    FIELD_LAYOUT,
+    broadcast_of,
+    fields_of,
+    lever_arms,
+)
 
 
 class TransportEnv(TaskEnv):
     """B parallel transport episodes."""
 
-    field_layout = FieldLayout(names=("position", "velocity", "force"), sizes=(2, 2, 2))
-    broadcast_labels = ("x", "y", "vx", "vy", "theta", "omega", "goal_x", "goal_y")
+    field_layout = FIELD_LAYOUT
+    broadcast_labels = BROADCAST_LABELS
 
     def __init__(self, config: TransportConfig, batch_size: int, **kwargs) -> None:
         super().__init__(config, batch_size, **kwargs)
         self.config: TransportConfig = config
-        self.attach = attachment_points(config.agents.count, config.payload.side_m).to(
-            self.device, self.dtype
-        )
+        self.attach = torch.tensor(
+            attachment_points(config.agents.count, config.payload.side_m), dtype=torch.float64
+        ).to(self.device, self.dtype)
 
     def control_bounds(self) -> tuple[torch.Tensor, torch.Tensor]:
         bound = self.config.agents.force_bound_n
@@ -53,15 +43,10 @@ class TransportEnv(TaskEnv):
         return -high, high
 
     def _reset_physics(self, seeds: list[int]) -> None:
-        episode = self.config.episode
         draws = []
         for seed in seeds:
-            rng = episode_generator(seed, stream=1)
-            goal = rng.uniform(-episode.goal_half_width_m, episode.goal_half_width_m, size=2)
-            yaw = rng.uniform(
-                -episode.initial_yaw_half_range_rad, episode.initial_yaw_half_range_rad
-            )
-            draws.append((goal[0], goal[1], yaw))
+            (goal_x, goal_y), yaw = draw_episode(self.config, seed)
+            draws.append((goal_x, goal_y, yaw))
         draws_t = torch.tensor(draws, device=self.device, dtype=torch.float64).to(self.dtype)
         zeros = torch.zeros(self.batch_size, device=self.device, dtype=self.dtype)
         self.goal_position = draws_t[:, :2].contiguous()
@@ -72,9 +57,7 @@ class TransportEnv(TaskEnv):
 
     def _lever_arms(self) -> torch.Tensor:
         """``(B, N, 2)`` attachment points relative to the centre, world frame."""
-        c, s = torch.cos(self.yaw)[:, None], torch.sin(self.yaw)[:, None]
-        ax, ay = self.attach[:, 0], self.attach[:, 1]
-        return torch.stack([c * ax - s * ay, s * ax + c * ay], dim=-1)
+        return lever_arms(self.yaw, self.attach, torch)
 
     def _advance(self, u: torch.Tensor) -> None:
         payload = self.config.payload
@@ -98,31 +81,21 @@ class TransportEnv(TaskEnv):
                 dt=dt,
             )
 
-    def agent_positions(self) -> torch.Tensor:
-        """``(B, N, 2)`` agent positions, world frame [m]."""
-        return self.position.unsqueeze(1) + self._lever_arms()
-
-    def agent_velocities(self) -> torch.Tensor:
-        """``(B, N, 2)`` agent velocities v + omega x r, world frame [m/s]."""
-        arms = self._lever_arms()
-        w = self.yaw_rate[:, None]
-        spin = torch.stack([-w * arms[..., 1], w * arms[..., 0]], dim=-1)
-        return self.velocity.unsqueeze(1) + spin
-
     def broadcast(self) -> torch.Tensor:
-        return torch.cat(
-            [
-                self.position,
-                self.velocity,
-                wrap_angle(self.yaw)[:, None],
-                self.yaw_rate[:, None],
-                self.goal_position,
-            ],
-            dim=1,
+        return broadcast_of(
+            self.position, self.velocity, self.yaw, self.yaw_rate, self.goal_position, torch
         )
 
     def agent_fields(self) -> torch.Tensor:
-        return torch.cat([self.agent_positions(), self.agent_velocities(), self.last_input], dim=-1)
+        return fields_of(
+            self.position,
+            self.velocity,
+            self.yaw,
+            self.yaw_rate,
+            self.attach,
+            self.last_input,
+            torch,
+        )
 
     def payload_position(self) -> torch.Tensor:
         return self.position

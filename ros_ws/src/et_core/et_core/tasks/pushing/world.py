@@ -1,4 +1,5 @@
-"""The pushing world in pymunk, built from the same task config as the batched simulator.
+"""The pushing world in pymunk for the graph's simulator node (a
+:class:`et_core.tasks.graph.TaskWorld`), built from the same task config as the batched simulator.
 
 Fixed time step ``dynamics_dt_s``. Floor friction follows pymunk's ``tank.py`` recipe: a
 ``PivotJoint`` to the static body with ``max_bias = 0`` and ``max_force = mu * m * g`` removes
@@ -27,11 +28,12 @@ import math
 import numpy as np
 import pymunk
 import torch
+
 from et_core.seeding import episode_generator
 from et_core.tasks.pushing.config import PushingConfig
 from et_core.tasks.pushing.estimate import WorldEstimate
 from et_core.tasks.pushing.physics import circle_circle_forces, circle_square_contact, robot_drive
-from et_core.tasks.pushing.randomization import EpisodeDraw, draw_episode
+from et_core.tasks.pushing.randomization import NO_FAILURE, EpisodeDraw, draw_episode
 
 CONTACT_MODELS = ("spring", "rigid")
 
@@ -222,6 +224,19 @@ class PushingWorld:
         self.applied_input = u.copy()
 
     # ---- read-out -------------------------------------------------------------------------
+    def failure(self) -> tuple[int, int] | None:
+        """``(robot, first control step)`` of this episode's actuator failure, or None."""
+        draw = self.draw
+        if draw is None or draw.failed_robot == NO_FAILURE:
+            return None
+        return draw.failed_robot, draw.failure_step
+
+    def control_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(low, high)`` of ``u_i = [u_v m/s, u_omega rad/s]``."""
+        robots = self.config.robots
+        high = np.array([robots.max_speed_mps, robots.max_turn_rate_radps])
+        return -high, high
+
     def poses(self) -> dict[str, tuple[float, float, float]]:
         """Every body's ``(x, y, yaw)``: ``payload``, ``robot_0`` ... (world frame)."""
         out = {"payload": (self.payload.position.x, self.payload.position.y, self.payload.angle)}
