@@ -8,4 +8,4 @@ cd "$ROOT"
 bash scripts/bootstrap.sh
 # shellcheck source=scripts/env.sh
 source scripts/env.sh
-python scripts/run_graph.py --policy policies/pushing-event --episodes 3 --out runs/demo "$@"
+python scripts/run_graph.py --policy policies/pushing-event --episodes 3 --out runs/demo --overwrite "$@"

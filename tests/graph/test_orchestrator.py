@@ -131,3 +131,36 @@ def test_run_graph_flags_are_the_graph_options_with_their_defaults(tmp_path):
     )
     with pytest.raises(SystemExit):
         parser.parse_args(["--mode", "fast"])
+
+
+def _run_graph(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "run_graph.py"), *args],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+    )
+
+
+def test_a_rerun_into_a_run_folder_is_refused_and_leaves_it_intact(tmp_path):
+    """Issue 35: a second run with the same --out used to truncate the first recording; it
+    is refused (one line, exit 2, nothing started) unless --overwrite."""
+    out = tmp_path / "run"
+    (out / "logs").mkdir(parents=True)
+    recording = out / "run.mcap"
+    recording.write_bytes(b"\x89MCAP0\r\n" + bytes(range(256)) * 64)
+    before = recording.read_bytes()
+    result = _run_graph("--episodes", "1", "--out", str(out))
+    assert result.returncode == 2, result.stderr
+    assert "already holds a run (run.mcap, logs)" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
+    assert recording.read_bytes() == before
+    assert sorted(p.name for p in out.iterdir()) == ["logs", "run.mcap"]
+
+
+@pytest.mark.parametrize("episodes", ["0", "-1"])
+def test_a_non_positive_episode_count_is_refused(tmp_path, episodes):
+    result = _run_graph("--episodes", episodes, "--out", str(tmp_path / "out"))
+    assert result.returncode == 2 and "--episodes must be >= 1" in result.stderr
+    assert not (tmp_path / "out").exists()

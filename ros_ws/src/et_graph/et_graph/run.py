@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import sys
 from dataclasses import asdict
 from pathlib import Path
@@ -22,6 +23,10 @@ from pathlib import Path
 from et_core.cli import options_from_args
 
 from et_graph.graph import EpisodeReport, Graph, GraphOptions, plot_run, read_recording
+
+
+RUN_FILES = ("run.mcap", "episodes.json", "run.png", "logs")
+"""What a run writes into its ``--out`` folder: all of one run, never two."""
 
 
 def make_parser(root: Path) -> argparse.ArgumentParser:
@@ -39,7 +44,17 @@ def make_parser(root: Path) -> argparse.ArgumentParser:
     )
     parser.add_argument("--episodes", type=int, default=3)
     parser.add_argument("--seed-base", type=int, default=EVAL_SEED_BASE)
-    parser.add_argument("--out", default=str(root / "runs" / "graph"))
+    parser.add_argument(
+        "--out",
+        default=str(root / "runs" / "graph"),
+        help="the run's folder (recording, episodes.json, run.png, logs/); one that holds a run "
+        "already is refused unless --overwrite",
+    )
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the run already in --out (its recording, report, plot and logs)",
+    )
     parser.add_argument("--no-record", action="store_true")
     parser.add_argument(
         "--goal",
@@ -82,7 +97,20 @@ def main(argv: list[str] | None = None, *, root: Path | None = None) -> int:
             file=sys.stderr,
         )
         return 2
+    if args.episodes < 1:
+        print(f"run_graph: --episodes must be >= 1, got {args.episodes}", file=sys.stderr)
+        return 2
     out = Path(args.out)
+    previous = [out / name for name in RUN_FILES if (out / name).exists()]
+    if previous and not args.overwrite:
+        print(
+            f"run_graph: {out} already holds a run ({', '.join(p.name for p in previous)}); "
+            "choose another --out or pass --overwrite",
+            file=sys.stderr,
+        )
+        return 2
+    for path in previous:  # --overwrite: nothing of the old run stays beside the new one
+        shutil.rmtree(path) if path.is_dir() else path.unlink()
     out.mkdir(parents=True, exist_ok=True)
     record = None if args.no_record else str(out / "run.mcap")
     options = options_from_args(
