@@ -405,15 +405,23 @@ def test_lockstep_barrier_waits_for_every_live_agent(pushing):
     assert barrier.accept(3, 0, 2, [0.0, 0.1]) is AckOutcome.BACK and sim.lost == set()
 
 
-def test_realtime_commands_go_to_zero_when_stale():
-    """Real time: the newest command of each robot, zero when older than the bound or never
-    received (steady-clock seconds)."""
-    from et_sim.sim_logic import fresh_commands
+def test_realtime_commands_act_from_their_arrival_and_go_to_zero_when_stale():
+    """Real time: a command acts from when it arrived (its share of the dynamics step), is
+    held until the next, and goes to zero once older than the bound; never received: zero."""
+    from et_sim.sim_logic import CommandHold
 
-    commands = np.array([[0.2, 0.1], [0.3, -0.1], [0.4, 0.0]])
-    u = fresh_commands(commands, [9.8, 9.4, None], now_s=10.0, stale_after_s=0.5)
-    assert np.array_equal(u, [[0.2, 0.1], [0.0, 0.0], [0.0, 0.0]])
-    assert commands[1, 0] == 0.3  # the held commands are not changed
+    hold = CommandHold(3, stale_after_s=0.5)
+    hold.set(0, 9.80, [0.2, 0.1])
+    hold.set(1, 9.40, [0.3, -0.1])
+    hold.set(0, 10.02, [0.4, 0.0])  # arrives 20 ms into the step [10.0, 10.1]
+    u = hold.mean(10.0, 10.1)
+    assert u[0].tolist() == pytest.approx([0.2 * 0.2 + 0.4 * 0.8, 0.1 * 0.2])
+    assert u[1].tolist() == [0.0, 0.0]  # stale from 9.9 on
+    assert u[2].tolist() == [0.0, 0.0]
+    assert hold.mean(10.1, 10.2)[0].tolist() == pytest.approx([0.4, 0.0])
+    assert hold.mean(10.5, 10.6)[0].tolist() == pytest.approx([0.4 * 0.2, 0.0])  # stale at 10.52
+    hold.clear()
+    assert not hold.mean(10.6, 10.7).any()
 
 
 def test_freeze_trigger_waits_for_the_step_or_its_timeout(pushing):

@@ -24,7 +24,6 @@ from et_core.cli import options_from_args
 
 from et_graph.graph import EpisodeReport, Graph, GraphOptions, plot_run, read_recording
 
-
 RUN_FILES = ("run.mcap", "episodes.json", "run.png", "logs")
 """What a run writes into its ``--out`` folder: all of one run, never two."""
 

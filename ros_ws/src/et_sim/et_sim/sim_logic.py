@@ -253,14 +253,49 @@ class LockstepBarrier:
         return u
 
 
-def fresh_commands(
-    commands: np.ndarray, stamps: list[float | None], now_s: float, stale_after_s: float
-) -> np.ndarray:
-    """Real time: ``(N, 2)`` the newest commands, zero where a robot's command is older than
-    ``stale_after_s`` at ``now_s`` or never came (steady-clock seconds): without a fresh
-    command a robot's own watchdog stops it."""
-    u = np.array(commands, dtype=float)
-    for index, stamp in enumerate(stamps):
-        if stamp is None or now_s - stamp > stale_after_s:
-            u[index] = 0.0
-    return u
+class CommandHold:
+    """Real time: each robot's commands as they arrived, each held until the next one (a
+    zero-order hold, as a robot's driver holds its last command), or until it is
+    ``stale_after_s`` old, after which the robot's own watchdog applies zero. Times are
+    simulation seconds.
+
+    The simulator integrates a dynamics step once the wall clock has passed its end, with the
+    mean of the held commands over the step (:meth:`mean`): a command acts from when it
+    arrived, for the share of the step after it (exact for force inputs: the same impulse).
+    Integrating at the step's start with the command of that moment instead delayed every
+    command to the next step: a whole control period for transport (one dynamics step per
+    period), which made its force loop diverge (0 of 20 real-time episodes)."""
+
+    def __init__(self, num_agents: int, stale_after_s: float) -> None:
+        self.num_agents = num_agents
+        self.stale_after_s = stale_after_s
+        self.clear()
+
+    def clear(self) -> None:
+        """No command yet: every robot applies zero."""
+        self.arrivals: list[list[tuple[float, np.ndarray]]] = [[] for _ in range(self.num_agents)]
+
+    def set(self, robot: int, t_s: float, u) -> None:
+        """Robot ``robot``'s command ``u (2,)`` arrived at ``t_s``."""
+        history = self.arrivals[robot]
+        if history and t_s < history[-1][0]:
+            t_s = history[-1][0]  # the clock estimate went back a little: keep the order
+        history.append((t_s, np.asarray(u, dtype=float)))
+
+    def mean(self, t0_s: float, t1_s: float) -> np.ndarray:
+        """``(N, 2)`` each robot's applied command averaged over ``[t0_s, t1_s]``; the history
+        before ``t0_s`` is forgotten (but the command then in force)."""
+        out = np.zeros((self.num_agents, 2))
+        span = t1_s - t0_s
+        for robot, history in enumerate(self.arrivals):
+            while len(history) > 1 and history[1][0] <= t0_s:
+                history.pop(0)
+            total = np.zeros(2)
+            for index, (start, u) in enumerate(history):
+                end = history[index + 1][0] if index + 1 < len(history) else math.inf
+                end = min(end, start + self.stale_after_s)
+                overlap = min(end, t1_s) - max(start, t0_s)
+                if overlap > 0:
+                    total += u * overlap
+            out[robot] = total / span if span > 0 else 0.0
+        return out

@@ -20,7 +20,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
 from builtin_interfaces.msg import Time
 from et_core.config import load_task_config
 from et_core.geometry import goal_problem
@@ -52,10 +51,10 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from et_sim.defaults import SIM_DEFAULTS
 from et_sim.sim_logic import (
     AckOutcome,
+    CommandHold,
     LockstepBarrier,
     PoseCorruptor,
     Simulation,
-    fresh_commands,
     mocap_stamps,
 )
 
@@ -80,8 +79,8 @@ class Team:
     applied_pubs: list = field(default_factory=list)
     tick_pub: object = None
     result_pub: object = None
-    commands: np.ndarray | None = None
-    command_stamp: list = field(default_factory=list)
+    hold: CommandHold | None = None
+    """Real time: the robots' commands as they arrived (simulation seconds)."""
     barrier: LockstepBarrier | None = None
     broadcast: tuple[int, int] | None = None
     """``(episode, step)`` of the newest broadcast its server sent."""
@@ -216,8 +215,8 @@ class SimNode(Node):
                 )
                 for name in team.robot_names
             ]
-            team.commands = np.zeros((n, 2))
-            team.command_stamp = [None] * n
+            # A robot's own watchdog stops it 0.5 s (simulation time) after its last command.
+            team.hold = CommandHold(n, stale_after_s=0.5)
             for index, name in enumerate(team.robot_names):
                 self.create_subscription(
                     self.codec.message,
@@ -249,6 +248,8 @@ class SimNode(Node):
         self.last_sent_s = 0.0
         self.resend_after_s = float(p("resend_after_s", 0.25).value)
         self.sim_time = 0.0
+        self.sim_time_steady_s = self.steady_s()
+        """Steady-clock time [s] at which ``sim_time`` was reached (real time: arrivals)."""
         self.streamed_s = -math.inf
         """Newest stamp published on the pose streams and /clock: both stay in stamp order."""
         self.stamp_offset_s = 0.0
@@ -290,7 +291,7 @@ class SimNode(Node):
             team.pose_pubs[world_name].publish(msg)
 
     def publish_time(self, stamp: float) -> None:
-        self.sim_time = stamp
+        self.sim_time, self.sim_time_steady_s = stamp, self.steady_s()
         if self.publish_clock and stamp >= self.streamed_s:
             self.clock_pub.publish(ClockMsg(clock=self.stamp(stamp)))
 
@@ -371,7 +372,7 @@ class SimNode(Node):
         for team in self.teams:
             # Team t plays seed + t, so that teams differ and team 0 is the single-team episode.
             team.sim.reset(int(request.seed) + team.index, int(request.episode), start)
-            team.commands[:] = 0.0
+            team.hold.clear()
             team.sim.world.applied_input[:] = 0.0
         self.publish_time(start)
         for team in self.teams:
@@ -403,8 +404,9 @@ class SimNode(Node):
         if not all(math.isfinite(v) for v in values):
             self.get_logger().warning(f"ignoring non-finite command of {team.robot_names[index]}")
             return
-        team.commands[index] = values
-        team.command_stamp[index] = self.steady_s()
+        # Its arrival on the simulation clock: the last /clock time plus the wall time since.
+        arrived_s = self.sim_time + (self.steady_s() - self.sim_time_steady_s) * self.speed
+        team.hold.set(index, arrived_s, values)
 
     def on_agent_step(self, team: Team, msg: AgentStep) -> None:
         sim = team.sim
@@ -469,30 +471,24 @@ class SimNode(Node):
 
     def realtime_tick(self) -> None:
         # In real time the world keeps running after the episode's T steps (as a real one
-        # does); the episode result is published once, at step T.
+        # does); the episode result is published once, at step T. A dynamics step is
+        # integrated once the clock has passed its end, with the commands as they arrived
+        # during it (CommandHold), and its poses go out then.
         sim = self.sim
         if not sim.active:
             return
         target = self.sim_time + 1.0 / self.mocap_rate_hz
-        now = self.steady_s()
-        stale_after = 0.5 / max(self.speed, 1e-9)
-        commands = [
-            fresh_commands(team.commands, team.command_stamp, now, stale_after)
-            for team in self.teams
-        ]
-        while sim.now_s < target - 1e-9:
+        while sim.now_s + sim.dt <= target + 1e-9:
+            t0 = sim.now_s
             completed = False
-            for team, u in zip(self.teams, commands):
-                completed = team.sim.advance_substep(u)
-            if completed:
-                # A control step ends at B = now >= target: the server freezes step k once it
-                # has poses stamped B, so they go out now (with the grid samples before B, a
-                # few ms early), and the samples up to B are not sent again afterwards.
-                self.stream_until(sim.now_s)
-                self.publish_time(sim.now_s)
-                if sim.step <= sim.steps_per_episode:
-                    self.publish_step()
-        self.stream_until(target)
+            for team in self.teams:
+                completed = team.sim.advance_substep(team.hold.mean(t0, t0 + sim.dt))
+            # The server freezes step k once it has poses stamped t_k: they go out now, with
+            # the grid samples of the dynamics step before them.
+            self.stream_until(sim.now_s)
+            self.publish_time(sim.now_s)
+            if completed and sim.step <= sim.steps_per_episode:
+                self.publish_step()
         self.publish_time(target)
 
 
