@@ -3,6 +3,7 @@
     python scripts/graph_parity.py --policy policies/pushing-event --episodes 50
     python scripts/graph_parity.py --robot-profile   # agents, server, recorder on Python 3.12
     python scripts/graph_parity.py --task pushing-dr --policy policies/pushing-event-dr
+    python scripts/graph_parity.py --task pushing-6 --policy policies/pushing-6-event
 
 Runs the same seeded episodes through the graph and through ``et_core.evaluate``'s batched
 simulator and prints success rates, mean E and C, the largest per-episode |dE|, and whether the
@@ -26,8 +27,9 @@ def main() -> int:
     parser.add_argument(
         "--task",
         default="pushing",
-        choices=("pushing", "pushing-dr"),
-        help="offline, a randomized task runs its world randomization only, as the graph draws",
+        help="a pushing config (a shipped name such as pushing, pushing-dr, pushing-6, or a "
+        "YAML path); offline, a randomized one runs its world randomization only, as the "
+        "graph draws",
     )
     parser.add_argument("--mocap-rate", type=float, default=40.0)
     parser.add_argument(
