@@ -62,6 +62,21 @@ def tiny_pushing_policy(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def tiny_pushing6_policy(tmp_path_factory) -> Path:
+    """A barely trained event policy for the six-robot config pushing-6 (issue 30)."""
+    return _train_tiny(
+        tmp_path_factory.mktemp("tiny_pushing6"),
+        "pushing-6",
+        "--learning-starts",
+        "200",
+        "--batch-size",
+        "64",
+        "--seed",
+        "3",
+    )
+
+
+@pytest.fixture(scope="session")
 def tiny_transport_policy(tmp_path_factory) -> Path:
     return _train_tiny(
         tmp_path_factory.mktemp("tiny_transport"),
