@@ -51,7 +51,7 @@ def test_six_robots_start_behind_the_payload_touching_nothing(six):
         for x, y in positions:
             bx, by = c * x + s * y, -s * x + c * y  # the robot in the payload's frame
             gap = math.hypot(max(abs(bx) - half, 0.0), max(abs(by) - half, 0.0)) - r
-            assert gap > 0.01, (yaw, x, y)
+            assert gap > 0.05, (yaw, x, y)  # 6.6 cm at worst (the paper: 4.7 cm)
 
 
 def _straight_push(name: str, pushers: int, steps: int = 60) -> float:
