@@ -4,6 +4,7 @@
     python scripts/graph_parity.py --robot-profile   # agents, server, recorder on Python 3.12
     python scripts/graph_parity.py --task pushing-dr --policy policies/pushing-event-dr
     python scripts/graph_parity.py --task transport --policy policies/transport-high
+    python scripts/graph_parity.py --task pushing-6 --policy policies/pushing-event-6
 
 Runs the same seeded episodes through the graph and through ``et_core.evaluate``'s batched
 simulator and prints success rates, mean E and C, the largest per-episode |dE|, and whether the
@@ -28,9 +29,9 @@ def main() -> int:
     parser.add_argument(
         "--task",
         default="pushing",
-        choices=sorted(SHIPPED_CONFIGS),
-        help="a shipped task config; offline it runs the setting the graph simulates "
-        "(pushing-dr: its world randomization only, as the graph draws)",
+        help=f"a task config (a shipped name: {', '.join(sorted(SHIPPED_CONFIGS))}; or a YAML "
+        "path); offline it runs the setting the graph simulates (pushing-dr: its world "
+        "randomization only, as the graph draws)",
     )
     parser.add_argument("--mocap-rate", type=float, default=40.0)
     parser.add_argument(
