@@ -265,10 +265,17 @@ def test_world_randomization_only_keeps_the_world_and_drops_the_measurement(dr):
     assert not world.randomization.measurement_randomized
 
 
-def test_evaluate_graph_setting_is_for_pushing_only(capsys):
+def test_evaluate_graph_setting_of_transport_is_its_own_config(tmp_path):
+    """Transport's graph simulates its config as it is (no randomization to strip): the same
+    evaluation with and without --graph-setting (issue 30: transport runs in the graph)."""
     from et_core.evaluate import main
 
-    with pytest.raises(SystemExit) as exit_:
-        main(["heuristic:transport", "--episodes", "2", "--graph-setting"])
-    assert exit_.value.code == 2
-    assert "--graph-setting: only for pushing policies, not 'transport'" in capsys.readouterr().err
+    rows = []
+    for flag, name in (([], "plain"), (["--graph-setting"], "graph")):
+        out = tmp_path / f"{name}.json"
+        assert main(["heuristic:transport", "--episodes", "4", "--json", str(out), *flag]) in (
+            0,
+            None,
+        )
+        rows.append(out.read_text())
+    assert rows[0] == rows[1]

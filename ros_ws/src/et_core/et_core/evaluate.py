@@ -102,21 +102,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--graph-setting",
         action="store_true",
-        help="pushing: evaluate what the ROS graph simulates, the task's world randomization "
-        "only (nominal goal, exact and immediate poses, no lost answers; "
-        "randomization.world_randomization_only): lockstep graph episodes equal these",
+        help="evaluate what the ROS graph simulates (et_core.tasks.graph_setting; pushing: "
+        "the task's world randomization only, nominal goal, exact and immediate poses, no lost "
+        "answers): lockstep graph episodes equal these",
     )
     args = parser.parse_args(argv)
 
     def setting(config: TaskConfig) -> TaskConfig:
         if not args.graph_setting:
             return config
-        from et_core.tasks.pushing.randomization import world_randomization_only
+        from et_core.tasks import graph_setting
 
-        try:
-            return world_randomization_only(config)
-        except ValueError as error:
-            parser.error(f"--graph-setting: {error}")
+        return graph_setting(config)
 
     rows = {}
     for name in args.policies:
