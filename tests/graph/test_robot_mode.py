@@ -131,9 +131,17 @@ def test_estop_heartbeat_and_watchdog_stop_the_robots(tmp_path):
         t = time.monotonic()
         rig.graph.spin_for(1.5)
         assert all(u == 0.0 for u in rig.commands_since(t + 0.7))
-        # Mocap lost (the rig stops): the watchdog holds the robots at zero.
+        # The heartbeat returns: its loss latched (issue 35), so the robots stay at zero
+        # until the deliberate reset.
         rig.heartbeat = True
-        rig.graph.spin_for(1.0)
+        t = time.monotonic()
+        rig.graph.spin_for(1.5)
+        assert all(u == 0.0 for u in rig.commands_since(t))
+        assert all(done for done, _ in reset_estop(rig.run).values())
+        t = time.monotonic()
+        rig.graph.spin_for(1.5)
+        assert any(abs(u) > 1e-3 for u in rig.commands_since(t))
+        # Mocap lost (the rig stops): the watchdog holds the robots at zero.
         rig.graph.kill("rig")
         t = time.monotonic()
         rig.graph.spin_for(2.0)

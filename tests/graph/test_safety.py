@@ -65,6 +65,38 @@ def test_estop_is_latched_until_a_deliberate_reset_and_needs_a_heartbeat():
     assert u.tolist() == [0.0, 0.0] and any("e-stop heartbeat lost" in r for r in reasons)
 
 
+def _feed(layer: SafetyLayer, t: float) -> None:
+    layer.on_estop(t, engaged=False)
+    for feed in (layer.on_broadcast, layer.on_answer):
+        feed(t)
+    layer.on_pose(t, 0.0, 0.0)
+
+
+def test_a_lost_heartbeat_latches_until_a_deliberate_reset():
+    """Issue 35: a heartbeat that returns does not drive the robots again by itself."""
+    layer = live_layer()
+    _feed(layer, 10.3)
+    assert layer.filter(10.35, np.array([0.2, 0.0]))[1] == []
+    reasons = layer.filter(10.9, np.array([0.2, 0.0]))[1]  # 0.6 s without a heartbeat
+    assert any("heartbeat lost" in r for r in reasons)
+    _feed(layer, 11.0)  # it returns ...
+    u, reasons = layer.filter(11.05, np.array([0.2, 0.0]))
+    assert u.tolist() == [0.0, 0.0]  # ... and the robot stays stopped
+    assert reasons == ["e-stop heartbeat was lost (latched until reset)"]
+    assert layer.reset_estop(11.1) == (True, "e-stop reset")
+    assert layer.filter(11.15, np.array([0.2, 0.0]))[1] == []
+    # No reset without a live heartbeat: the reset must not arm a robot nobody can stop.
+    assert layer.filter(12.0, np.array([0.2, 0.0]))[0].tolist() == [0.0, 0.0]
+    assert layer.reset_estop(12.0) == (False, "refused: no live e-stop heartbeat")
+
+
+def test_the_old_unlatched_heartbeat_is_a_choice():
+    layer = live_layer(latch_on_heartbeat_loss=False)
+    assert layer.filter(10.9, np.array([0.2, 0.0]))[0].tolist() == [0.0, 0.0]
+    _feed(layer, 11.0)
+    assert layer.filter(11.05, np.array([0.2, 0.0]))[1] == []
+
+
 def test_geofence():
     layer = live_layer(workspace=(-1.0, -1.0, 3.0, 1.0))
     assert layer.filter(10.1, np.array([0.2, 0.0]))[1] == []

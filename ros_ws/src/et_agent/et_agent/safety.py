@@ -10,7 +10,9 @@ be sent and, when it is zero, why:
   :meth:`SafetyLayer.reset_estop`, which is refused while any source still asserts stop (its
   latest message within ``estop_timeout_s`` says stop); a "released" heartbeat never releases
   it. Zero as well when every heartbeat is older than ``estop_timeout_s`` (a dead e-stop
-  publisher stops the robots too);
+  publisher stops the robots too), and by default that loss **latches** as well
+  (``latch_on_heartbeat_loss``): a heartbeat that comes back does not drive the robots again,
+  only the deliberate reset does (a flaky e-stop link must not restart robots on its own);
 - geofence: zero when the robot's mocap position leaves the workspace rectangle.
 
 The latch survives a restart of the agent when it is kept in a file (:class:`LatchFile`): an
@@ -44,6 +46,10 @@ class SafetyConfig:
     """Require a live e-stop heartbeat (a std_msgs/Bool, False = run) to move."""
     estop_timeout_s: float = 0.5
     """An e-stop heartbeat older than this stops the robot [s]."""
+    latch_on_heartbeat_loss: bool = True
+    """A lost heartbeat (seen, then older than ``estop_timeout_s``) latches the e-stop: the
+    robots stay stopped when it returns, until :meth:`SafetyLayer.reset_estop`. False: they
+    drive again as soon as it returns."""
     workspace: tuple[float, float, float, float] | None = None
     """Geofence ``(x_min, y_min, x_max, y_max)`` [m] for the robot's mocap position."""
 
@@ -64,6 +70,8 @@ class SafetyState:
     """Latest stop message from any source. (rclpy's message info carries no publisher id, so
     "a source still asserts stop" is "a stop message arrived within ``estop_timeout_s``"; an
     e-stop that asserts stop repeats it at its heartbeat rate.)"""
+    estop_latched_by_loss: bool = False
+    """The latch was set by a lost heartbeat, not by a stop message."""
     reasons: list[str] = field(default_factory=list)
 
 
@@ -107,8 +115,13 @@ class SafetyLayer:
         last_stop = self.state.estop_stop_s
         if last_stop is not None and now_s - last_stop <= self.config.estop_timeout_s:
             return False, f"refused: a stop message arrived {now_s - last_stop:.2f} s ago"
+        if self.config.use_estop and (
+            self.state.estop_s is None or now_s - self.state.estop_s > self.config.estop_timeout_s
+        ):
+            return False, "refused: no live e-stop heartbeat"
         was = self.state.estop_engaged
         self.state.estop_engaged = False
+        self.state.estop_latched_by_loss = False
         return True, "e-stop reset" if was else "e-stop was not engaged"
 
     # ---- decision -------------------------------------------------------------------------
@@ -130,8 +143,17 @@ class SafetyLayer:
                 reasons.append("no e-stop heartbeat yet")
             elif now_s - s.estop_s > c.estop_timeout_s:
                 reasons.append(f"e-stop heartbeat lost ({now_s - s.estop_s:.2f} s)")
+                if c.latch_on_heartbeat_loss and not s.estop_engaged:
+                    # Judged on every check (the agent's watchdog runs at 10 Hz), so a loss
+                    # latches even if nothing else asks in between.
+                    s.estop_engaged = True
+                    s.estop_latched_by_loss = True
             if s.estop_engaged:
-                reasons.append("e-stop engaged (latched until reset)")
+                reasons.append(
+                    "e-stop heartbeat was lost (latched until reset)"
+                    if s.estop_latched_by_loss
+                    else "e-stop engaged (latched until reset)"
+                )
         if c.workspace is not None and s.pose_xy is not None:
             x_min, y_min, x_max, y_max = c.workspace
             x, y = s.pose_xy
