@@ -1,7 +1,7 @@
 #!/bin/bash
-# Session 22: seed 1's event phase with the committed recipe (validation in the graph's setting
-# too; the wall cap raised, as this host runs slower today), from session 20's seed-1 source: does it stop where session 20's run did, with the
-# shipped weights? usage: bash event-recipe-s1.sh
+# 2026-12-21 (issue 9): seed 1's event phase with the committed recipe (validation in the graph's setting
+# too; the wall cap raised, as this host runs slower today), from the seed-1 0.45 source (runs/s20): does it stop where
+# the run shipped in commit c69ff50 did, with the shipped weights? usage: bash event-recipe-s1.sh
 cd "$(git rev-parse --show-toplevel)" && source scripts/env.sh
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 start=$(date +%s)

@@ -1,5 +1,5 @@
 #!/bin/bash
-# Session 21: the -dr chain (pushing-high-dr-source, then pushing-event-dr warm-started from it)
+# 2026-12-21 (issue 9): the -dr chain (pushing-high-dr-source, then pushing-event-dr warm-started from it)
 # with the pose noise's level drawn per episode (randomization.pose_noise_scale [0, 1]).
 # Usage: bash chain.sh SEED   (runs from /work/wt21, the commit that adds the key)
 seed=$1

@@ -1,6 +1,6 @@
 #!/bin/bash
-# Session 21: a seed's event phase with the noise level drawn per episode, from session 20's
-# seed-SEED source (full noise); usage: bash event-levels-from-s20src.sh SEED
+# 2026-12-21 (issue 9): a seed's event phase with the noise level drawn per episode, from the
+# seed-SEED 0.45 source of runs/s20 (full noise); usage: bash event-levels.sh SEED
 cd /work/main && source scripts/env.sh
 export PYTHONPATH=/work/wt21/ros_ws/src/et_core:$PYTHONPATH
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1

@@ -1,5 +1,5 @@
 #!/bin/bash
-# Session 22: continue a seed's event-gv run (stopped at the 0.95 target, the flag cleared in its
+# 2026-12-21 (issue 9): continue a seed's event-gv run (stopped at the 0.95 target, the flag cleared in its
 # checkpoint) with a stricter stop; usage: bash continue-gv.sh SEED STOP MAX_WALL_S
 cd /work/main && source scripts/env.sh
 export PYTHONPATH=/work/main/ros_ws/src/et_core:$PYTHONPATH

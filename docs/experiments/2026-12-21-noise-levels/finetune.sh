@@ -1,5 +1,5 @@
 #!/bin/bash
-# Session 21 experiment: fine-tune a session-20 pushing-event-dr run (trained at the full pose
+# 2026-12-21 experiment (issue 9): fine-tune a pushing-event-dr run of runs/s20 (trained at the full pose
 # noise) on pushing-dr with the noise level drawn per episode; fixed budget, best return kept.
 # Usage: bash finetune.sh SEED EPISODES
 seed=$1; episodes=$2

@@ -1,5 +1,5 @@
 #!/bin/bash
-# Session 21: seed 1's event phase (noise level drawn per episode) capped at 30 min side by side
+# 2026-12-21 (issue 9): seed 1's event phase (noise level drawn per episode) capped at 30 min side by side
 # (104.8k updates); resumed alone with a 60-min cap to see where it reaches the recipe's stop.
 cd /work/main && source scripts/env.sh
 export PYTHONPATH=/work/wt21/ros_ws/src/et_core:$PYTHONPATH

@@ -1,6 +1,6 @@
 #!/bin/bash
-# Session 20 experiment: seed 0's -dr chain with the source stopped at validation 0.45 (74.8k
-# updates in session 19's run) instead of 0.75 (92.8k): does the event phase still get there?
+# 2026-12-21 experiment (issue 9): seed 0's -dr chain with the source stopped at validation 0.45
+# (74.8k updates in the 2026-12-20 run) instead of 0.75 (92.8k): does the event phase still get there?
 cd /work/main && source scripts/env.sh
 export PYTHONPATH=/work/wt20/ros_ws/src/et_core:$PYTHONPATH
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1

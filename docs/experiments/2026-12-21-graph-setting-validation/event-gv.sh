@@ -1,5 +1,5 @@
 #!/bin/bash
-# Session 22: a seed's event phase from session 20's source, validated in pushing-dr AND the
+# 2026-12-21 (issue 9): a seed's event phase from the 0.45 source (runs/s20, commit a438b79), validated in pushing-dr AND the
 # graph's setting (--validate-graph-setting); usage: bash event-gv.sh SEED MAX_WALL_S
 cd /work/main && source scripts/env.sh
 export PYTHONPATH=/work/main/ros_ws/src/et_core:$PYTHONPATH
