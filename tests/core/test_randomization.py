@@ -237,7 +237,7 @@ def test_training_on_the_dr_config_uses_the_pushing_defaults():
     config = build_config(parse_args(["--recipe", "pushing-event-dr", "--out", "/tmp/x"]))
     assert config.task == "pushing-dr" and config.maddpg.exact_request_cost
     assert config.maddpg.batch_size == 256  # the recipe's; the task default would be 4096
-    assert config.validate_graph_setting  # selected where it is deployed too (session 22)
+    assert config.validate_graph_setting  # selected where it is deployed too (2026-12-21, issue 9)
     with pytest.raises(ValueError, match="unknown task .juggling."):
         from et_core.train import task_defaults
 

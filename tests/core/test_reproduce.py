@@ -149,7 +149,7 @@ def test_schedule_starts_sources_first_and_longest_budgets_first():
 
 def test_a_killed_reproduction_keeps_its_training_time(tmp_path):
     """The training time of a trial set is written while it trains, so a run of the command
-    that is killed (SIGKILL, as at a session's end) keeps it up to the last write, and the next
+    that is killed (SIGKILL, as at a machine's shutdown) keeps it up to the last write, and the next
     run on the same trials adds to it; another trial set starts from zero."""
     import signal
 
@@ -212,7 +212,7 @@ def test_trials_that_did_not_end_well_in_this_invocation_are_unfinished(tmp_path
 def test_a_signal_to_the_reproduction_is_passed_on_and_ends_it_without_a_traceback():
     """SIGINT to ``reproduce.py`` (the process outside the loopback namespace) reaches the run
     inside once; the outer process waits for it and exits with its code, without a traceback
-    (session 15: a SIGINT left one and the Ray processes behind)."""
+    (2026-12-18: a SIGINT left one and the Ray processes behind)."""
     inner = (
         "import signal, sys, time\n"
         "got = []\n"

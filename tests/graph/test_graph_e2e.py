@@ -496,8 +496,8 @@ def test_a_request_flood_on_one_service_spares_the_other_agents(graph, tiny_push
     a lockstep episode (2,000 in all, bounded, loopback): each is refused, or dropped and
     counted as rate limited (none silently), the events and the log stay bounded, and the
     agents whose services were not flooded miss no answer. (Agent 0's own requests queue behind the flood on its service and
-    can miss their 1 s budget: 2 of 150 steps in session 9, none since the server spins in the
-    EventsExecutor (session 15); on robots SROS2 keeps rogues off it.)"""
+    can miss their 1 s budget: 2 of 150 steps on 2026-12-17, none since the server spins in the
+    EventsExecutor (2026-12-18, commit 3d1655b); on robots SROS2 keeps rogues off it.)"""
     from diagnostic_msgs.msg import DiagnosticArray
     from et_core.names import request_service
     from et_graph.flood import RequestFlood, missed_answers

@@ -26,7 +26,8 @@ def test_graph_agrees_with_the_batched_simulator(tmp_path):
 def test_randomized_graph_episodes_are_the_offline_graph_setting(tmp_path):
     """pushing-dr through the lockstep graph: the world draws each seed's failure, physics and
     starts as the batched simulator does, and offline ``world_randomization_only`` is that
-    setting (session 21: the same final distances to the millimetre on 20 episodes)."""
+    setting (2026-12-21, commit 338ab3d: the same final distances to the millimetre on 20
+    episodes)."""
     policy = POLICY.parent / "pushing-event-dr"
     if not (policy / "policy.json").exists():
         pytest.fail(f"{policy} is not shipped")

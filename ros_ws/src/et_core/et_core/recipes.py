@@ -76,10 +76,10 @@ _PUSHING_DR = [*_PUSHING_FIXED, "--max-wall-s", "1800"]
 # validated every 640 episodes and ended at its first validation success >= 0.45 (seed 0 got
 # there at 74.8k updates, 8,320 episodes). Trained from scratch the event policy settled for
 # two robots pushing and one idle (success 0.65 on pushing-dr); warm-started it learns to find
-# out who failed (session 7), from a 0.75 source as well as from a 0.91 one (session 18), and
+# out who failed (2026-12-15), from a 0.75 source as well as from a 0.91 one (2026-12-20), and
 # from a 0.45 one in fewer updates still: seed 0's event phase then needed 56.8k updates
 # instead of 80.8k (131.6k for the chain instead of 173.6k) and asks more when a teammate
-# fails (session 20, docs/experiments.md).
+# fails (2026-12-21, commit a438b79; docs/experiments.md).
 _HIGH_DR_SOURCE = [
     *_PUSHING_DR, "--bf16-autocast", "--eval-every", "640", "--stop-at-success", "0.45",
 ]  # fmt: skip
@@ -91,15 +91,16 @@ EVENT_DR_PENALTY_LAMBDA = 0.03
 # (``--request-logit-init 3``). Its first 51,200 transitions are collected by the warm-started
 # policy (``--warm-start-acts``): collected with uniform random actions, as for a fresh run,
 # they taught the critics a random team's values and validation success fell from the
-# source's 0.78 to 0.01 within 3k updates, then took ~80k to come back (session 18). lambda
+# source's 0.78 to 0.01 within 3k updates, then took ~80k to come back (2026-12-20). lambda
 # rises from 0 over the first 2,560 episodes (``--penalty-warmup-episodes``) to 0.03: at 0.01
 # seed 0 needed as many updates to reach 0.95 and stayed at C 489; at 0.03 it reached
 # validation 0.98 at C 125. The run ends at the best validated weights with success >= 0.95
 # and C <= 400 (the issue's targets), shipped by eq. (5)'s return (``--select-by return``).
 # Validation runs in the ROS graph's setting too (``--validate-graph-setting``: the world drawn,
-# the poses exact), and the lower success counts: session 20's seed 0 stopped at 0.985 on
-# pushing-dr but was 0.95 there (it leans on the pose noise) and went 18/20 in the graph;
-# seed 1 was 0.96 and 1.00 (session 22). Needs runs/pushing-high-dr-source-s<seed>/ first.
+# the poses exact), and the lower success counts: the seed 0 shipped in commit a438b79 stopped
+# at 0.985 on pushing-dr but was 0.95 there (it leans on the pose noise) and went 18/20 in the
+# graph; seed 1 was 0.96 and 1.00 (shipped instead, commit c69ff50). Needs
+# runs/pushing-high-dr-source-s<seed>/ first.
 _EVENT_DR_WARM_START = [
     "--exact-request-cost",
     "--never-request-self",
@@ -121,38 +122,39 @@ _EVENT_DR_WARM_START = [
 # shipped (C weighs in at equal success). From scratch the best seeds reached success 0.99-1.0
 # at C 222-272 with E -77 to -94, and seeds disagreed (one never learned); warm-started, seeds
 # reach 1.000 with E -74 to -76 (as pushing-high) but at C 248-341 with the paper's lambda =
-# 0.01: in our simulator a field is worth less than the transport it buys there (session 8).
+# 0.01: in our simulator a field is worth less than the transport it buys there (2026-12-17).
 # lambda is eq. (5)'s price, which the paper set "by trial and error"; at 0.06 (0.03 was less
 # steady on validation) the learned gate keeps a handful of requests per episode (C about 6)
-# at the same success and E (docs/experiments.md, session 10). lambda rises from 0 over the
+# at the same success and E (docs/experiments.md, 2026-12-17). lambda rises from 0 over the
 # first 9,600 episodes (``--penalty-warmup-episodes``): the team first polishes its pushing with
 # every field free, then learns what a field costs; from the stopped high source it reaches
-# validation 0.98 at C <= 130 in 4.4-6.1 min (session 11). It ends there (``--stop-at-comm-cost``
-# beside ``--stop-at-success``: the best validated weights at success >= 0.98 with C <= 130, the
-# issue's target and the paper's C): in session 13 the full 38,400 episodes took 19-22 min a
-# seed and their later checkpoints were better only in C (4-13 instead of 9-78) and E by 1-3%.
+# validation 0.98 at C <= 130 in 4.4-6.1 min (2026-12-17, commit dcaffe8). It ends there
+# (``--stop-at-comm-cost`` beside ``--stop-at-success``: the best validated weights at success
+# >= 0.98 with C <= 130, the issue's target and the paper's C): in the 2026-12-18 reproduction
+# (commit af07ab4) the full 38,400 episodes took 19-22 min a seed and their later checkpoints
+# were better only in C (4-13 instead of 9-78) and E by 1-3%.
 # Needs runs/pushing-high-s<seed>/ first: about 8 + 5 minutes of one core.
 # Pushing, full communication: the fast recipe, ended at its first validation success >= 0.98
 # (``--stop-at-success``; validation seeds, never the evaluation ones). The curve up to there is
 # the full run's (training is deterministic), so the stop only drops the minutes after it:
 # 7.6 / 8.8 / 17.2 min instead of 19-45 for seeds 0 / 1 / 2, and the event run starts from it
-# just as well (session 11; docs/experiments.md).
+# just as well (2026-12-17; docs/experiments.md).
 _HIGH_STOP = ["--stop-at-success", "0.98"]
 
 # Pushing, fixed schedules low and none: ended at their first validation success >= 0.98 as
-# pushing-high is. The shipped session-10 runs (30 minutes each) first validated >= 0.98 at
+# pushing-high is. The runs shipped on 2026-12-15 (30 minutes each) first validated >= 0.98 at
 # 20 / 12 / 10 min (low, seeds 0 / 1 / 2) and 15 / 16 / 16 min (none), and every one of those
-# checkpoints is a prefix of the shipped run (session 12; docs/experiments.md).
+# checkpoints is a prefix of the shipped run (2026-12-17; docs/experiments.md).
 # Validated every 320 episodes (5 parallel batches, 3,000 updates: pushing-high's cadence in
 # updates; training does not depend on it) rather than every 1,280, so the stop comes when the
 # curve gets there, not up to 12,000 updates later. And a seed that has had no validation
-# success by 80,000 updates ends there (``--give-up-updates``): in session 13 the seeds that
-# learned first succeeded on validation at 32-56k updates, the two that never did (low and
-# none, seed 2) were still at 0.00 after 128-152k updates and 30 minutes each. "Success" is a
-# validation success rate above 0.25 (``--give-up-below``): in session 15 a dead seed (none,
-# seed 2) once had 4 of 200 validation episodes succeed (0.02), which kept it going to the
-# 30-minute cap; over the 12 low / none runs of sessions 13-15 the seeds that learned were all
-# at 0.5 or more by 69k updates, the dead ones at most 0.02 by 80k.
+# success by 80,000 updates ends there (``--give-up-updates``): in the 2026-12-18 reproduction
+# the seeds that learned first succeeded on validation at 32-56k updates, the two that never
+# did (low and none, seed 2) were still at 0.00 after 128-152k updates and 30 minutes each.
+# "Success" is a validation success rate above 0.25 (``--give-up-below``): in a later run that
+# day a dead seed (none, seed 2) once had 4 of 200 validation episodes succeed (0.02), which
+# kept it going to the 30-minute cap; over the 12 low / none runs of 2026-12-18 the seeds that
+# learned were all at 0.5 or more by 69k updates, the dead ones at most 0.02 by 80k.
 _FIXED_STOP = [
     *_HIGH_STOP, "--eval-every", "320", "--give-up-updates", "80000", "--give-up-below", "0.25",
 ]  # fmt: skip

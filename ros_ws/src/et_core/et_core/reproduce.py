@@ -131,7 +131,7 @@ LIGHT_NEIGHBOUR_MAX_ENVS = 16
 beside it a 64-episode pushing training keeps its pace (97 updates/s, as alone). Beside a
 256-episode pushing training (pushing-high) the same training drops to 73, beside pushing-low
 to 74 and beside another pushing-none to 79-84: two pushing updates on the two cores slow each
-other, a transport one does not (session 17, docs/benchmarks.md)."""
+other, a transport one does not (2026-12-20, docs/benchmarks.md)."""
 
 
 def is_light_neighbour(name: str) -> bool:
@@ -149,12 +149,12 @@ def schedule(trials: list[dict[str, Any]]) -> list[dict[str, Any]]:
        beside the sources and then beside the warm-started runs;
     3. the warm-started runs (the shallower in a chain first);
     4. the other independent runs, which end the set side by side. These are the 64-episode
-       fixed schedules, whose time to target is the tightest: in session 16 they started
-       right after the sources and ran beside pushing-high at 65-72 updates/s; beside each
-       other they run at about 80.
+       fixed schedules, whose time to target is the tightest: in the 2026-12-18 reproduction
+       they started right after the sources and ran beside pushing-high at 65-72 updates/s;
+       beside each other they run at about 80.
 
     A warm-started trial's source has then been started before it and before the light runs,
-    so a slot rarely sits waiting for one (session 16: pushing-event seed 2 held a core idle
+    so a slot rarely sits waiting for one (2026-12-18: pushing-event seed 2 held a core idle
     for 5 minutes when the warm-started runs came right after the sources); and since every
     source comes before the runs that start from it, waiting cannot deadlock with any number
     of concurrent slots."""
@@ -255,7 +255,7 @@ the training wall time those runs have spent on it so far (``TrainingClock``).""
 
 class TrainingClock:
     """The training wall time of a trial set over every run of the command, kept in
-    ``runs/PROGRESS_FILE``: a reproduction stopped (a session's end) and run again resumes its
+    ``runs/PROGRESS_FILE``: a reproduction stopped (its machine shut down) and run again resumes its
     trials, so its wall time is the sum over its runs. The file is written when a run starts,
     every ``every_s`` while it trains (a thread), and when it ends, so a run that is killed
     keeps the time it spent up to the last write. A different trial set starts from zero.
