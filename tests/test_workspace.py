@@ -276,3 +276,49 @@ def test_each_environment_holds_exactly_its_lock(venv, lock):
     locked = pins((REPO_ROOT / "requirements" / lock).read_text())
     assert installed - locked == set(), "installed but not locked: run scripts/lock.sh"
     assert locked - installed == set(), "locked but not installed: re-run the bootstrap"
+
+
+# The project speaks of itself by dates, commits and issue numbers, never by the working
+# sessions its changes were made in (issue 32). The allowed uses are other software's names.
+_SESSION_WORD = r"(?i)(?<![a-z])session"
+_SESSION_ALLOWED = (
+    'scope="session"',  # pytest's fixture scope
+    "start_new_session",  # subprocess.Popen's argument
+)
+# Temporary (issue 32: the node modules are being rewritten; remove once clean).
+_SESSION_EXCLUDED_FOR_NOW = frozenset({"ros_ws/src/et_agent/et_agent/agent_logic.py"})
+
+
+def test_no_session_talk_in_tracked_files():
+    """No tracked text file names the working sessions ("session 20", "sessions 13-15",
+    "<date>-session22/"); every occurrence of the word outside the allowed names is listed with
+    its file and line. This file holds the pattern itself and is not scanned."""
+    import re
+    import subprocess
+
+    try:
+        listed = subprocess.run(
+            ["git", "ls-files", "-z"], cwd=REPO_ROOT, capture_output=True, check=True
+        ).stdout
+    except (OSError, subprocess.CalledProcessError):
+        pytest.skip("not a git checkout")
+    word = re.compile(_SESSION_WORD)
+    this_file = Path(__file__).resolve().relative_to(REPO_ROOT.resolve()).as_posix()
+    found = []
+    for name in listed.decode().split("\0"):
+        if not name or name == this_file or name in _SESSION_EXCLUDED_FOR_NOW:
+            continue
+        path = REPO_ROOT / name
+        if not path.is_file():
+            continue
+        data = path.read_bytes()
+        if b"\0" in data:
+            continue  # binary
+        if word.search(name):
+            found.append(f"{name}: the path itself")
+        for number, line in enumerate(data.decode("utf-8", "replace").splitlines(), 1):
+            for allowed in _SESSION_ALLOWED:
+                line = line.replace(allowed, "")
+            if word.search(line):
+                found.append(f"{name}:{number}: {line.strip()[:120]}")
+    assert not found, "the word outside its allowed uses:\n" + "\n".join(found)
