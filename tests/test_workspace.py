@@ -279,20 +279,21 @@ def test_each_environment_holds_exactly_its_lock(venv, lock):
 
 
 # The project speaks of itself by dates, commits and issue numbers, never by the working
-# sessions its changes were made in (issue 32). The allowed uses are other software's names.
-_SESSION_WORD = r"(?i)(?<![a-z])session"
-_SESSION_ALLOWED = (
+# periods its changes were made in (issue 32). The allowed uses are other software's names.
+_WORK_PERIOD_WORD = r"(?i)(?<![a-z])session"
+_WORK_PERIOD_ALLOWED = (
     'scope="session"',  # pytest's fixture scope
     "start_new_session",  # subprocess.Popen's argument
 )
 # Temporary (issue 32: the node modules are being rewritten; remove once clean).
-_SESSION_EXCLUDED_FOR_NOW = frozenset({"ros_ws/src/et_agent/et_agent/agent_logic.py"})
+_WORK_PERIOD_EXCLUDED_FOR_NOW = frozenset({"ros_ws/src/et_agent/et_agent/agent_logic.py"})
 
 
-def test_no_session_talk_in_tracked_files():
-    """No tracked text file names the working sessions ("session 20", "sessions 13-15",
-    "<date>-session22/"); every occurrence of the word outside the allowed names is listed with
-    its file and line. This file holds the pattern itself and is not scanned."""
+def test_tracked_files_name_dates_commits_and_issues_not_work_periods():
+    """No tracked text file or path names the working periods the changes were made in (the
+    word of ``_WORK_PERIOD_WORD``, with a number, plural or in a folder name); every occurrence
+    outside the allowed names is listed with its file and line. This file holds the pattern
+    itself and is not scanned."""
     import re
     import subprocess
 
@@ -302,11 +303,11 @@ def test_no_session_talk_in_tracked_files():
         ).stdout
     except (OSError, subprocess.CalledProcessError):
         pytest.skip("not a git checkout")
-    word = re.compile(_SESSION_WORD)
+    word = re.compile(_WORK_PERIOD_WORD)
     this_file = Path(__file__).resolve().relative_to(REPO_ROOT.resolve()).as_posix()
     found = []
     for name in listed.decode().split("\0"):
-        if not name or name == this_file or name in _SESSION_EXCLUDED_FOR_NOW:
+        if not name or name == this_file or name in _WORK_PERIOD_EXCLUDED_FOR_NOW:
             continue
         path = REPO_ROOT / name
         if not path.is_file():
@@ -317,7 +318,7 @@ def test_no_session_talk_in_tracked_files():
         if word.search(name):
             found.append(f"{name}: the path itself")
         for number, line in enumerate(data.decode("utf-8", "replace").splitlines(), 1):
-            for allowed in _SESSION_ALLOWED:
+            for allowed in _WORK_PERIOD_ALLOWED:
                 line = line.replace(allowed, "")
             if word.search(line):
                 found.append(f"{name}:{number}: {line.strip()[:120]}")
