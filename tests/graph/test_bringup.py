@@ -8,21 +8,11 @@ from pathlib import Path
 
 import pytest
 import yaml
+from et_core.contract import checked
 from et_graph import bringup
 from et_graph.graph import Graph, GraphOptions, executable
 
 ET_GRAPH = Path(__file__).resolve().parents[2] / "ros_ws" / "src" / "et_graph"
-NODE_MODULES = {
-    ("et_sim", "sim_node"): "et_sim.sim_node",
-    ("et_server", "server_node"): "et_server.server_node",
-    ("et_server", "recorder_node"): "et_server.recorder_node",
-    ("et_agent", "agent_node"): "et_agent.agent_node",
-}
-ROS_BUILTIN = {"use_sim_time"}
-
-
-def _declared(spec: bringup.NodeSpec) -> dict[str, tuple]:
-    return importlib.import_module(NODE_MODULES[(spec.package, spec.executable)]).PARAMETERS
 
 
 @pytest.mark.parametrize(
@@ -40,14 +30,8 @@ def test_every_planned_node_exists_and_every_parameter_is_declared_in_range(opti
     assert len({s.process for s in specs}) == len(specs)
     for spec in specs:
         assert Path(executable(spec.package, spec.executable)).exists()
-        table = _declared(spec)
-        for name, value in spec.parameters.items():
-            if name in ROS_BUILTIN:
-                continue
-            assert name in table, f"{spec.node_name}: {name} is not a declared parameter"
-            _description, *bounds = table[name]
-            if bounds:
-                assert bounds[0] <= value <= bounds[1], f"{spec.node_name}.{name} = {value}"
+        contract = bringup.CONTRACTS[(spec.package, spec.executable)]
+        assert checked(contract, spec.parameters) == spec.parameters
     agents = [s for s in specs if s.package == "et_agent"]
     assert len(agents) == 3 * options.teams
     assert {s.node_name for s in agents} == {
@@ -90,14 +74,17 @@ def test_parameter_args_are_what_ros_args_parse():
     assert bringup.parameter_arg("speed", 1.0) == "speed:=1.0"
 
 
-def test_the_shipped_params_file_holds_the_orchestrators_defaults():
+@pytest.mark.parametrize("mode", ["realtime", "lockstep"])
+def test_the_shipped_params_file_holds_the_orchestrators_defaults(mode):
+    """Applied on top of the plan (the launch file), it changes nothing the plan sets."""
     content = yaml.safe_load((ET_GRAPH / "config" / "sim_graph.params.yaml").read_text())
-    specs = bringup.node_specs(GraphOptions(policy="p", mode="realtime"), 3)
+    specs = bringup.node_specs(GraphOptions(policy="p", mode=mode, record="r.mcap"), 3)
     planned = bringup.params_file_content(specs)
     for node, section in content.items():
         assert node in planned, f"{node} is not a node of the graph"
         for name, value in section["ros__parameters"].items():
-            assert planned[node]["ros__parameters"][name] == value, f"{node}.{name}"
+            if name in planned[node]["ros__parameters"]:
+                assert planned[node]["ros__parameters"][name] == value, f"{node}.{name}"
 
 
 @pytest.mark.skipif(

@@ -4,7 +4,9 @@
         --agent /team_0:0:robot_0 --agent /team_0:1:robot_1 ...
 
 Each ``--agent NAMESPACE:INDEX:ROBOT`` becomes an :class:`AgentNode` with those parameters;
-with many robots this keeps the process count (and DDS discovery) modest.
+with many robots this keeps the process count (and DDS discovery) modest. Every other flag is
+an ``AgentParameters`` field (``--request-budget-s`` for ``request_budget_s``), given to every
+agent; a flag left out keeps the contract's default.
 """
 
 from __future__ import annotations
@@ -12,29 +14,21 @@ from __future__ import annotations
 import argparse
 import sys
 
+from et_core.contract import add_flags
 from et_core.names import agent_node_name
 from et_ros.main import run_nodes
 from rclpy.parameter import Parameter
 
 from et_agent.agent_node import AgentNode, stop_robot
+from et_agent.contract import AgentParameters
+
+PER_AGENT = ("agent_index", "robot_name", "cmd_topic", "mocap_pose_topic", "latch_file")
+"""Parameters that differ between the agents of a group: from ``--agent`` (or derived)."""
 
 
 def parse(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--task", default="pushing")
-    parser.add_argument("--policy", required=True)
-    parser.add_argument(
-        "--request-budget-s",
-        type=float,
-        default=0.05,
-        help="how long each agent waits for its field answer before acting [s]",
-    )
-    parser.add_argument(
-        "--stale-after-s",
-        type=float,
-        default=0.5,
-        help="stop the robot when no broadcast came for this long [s]",
-    )
+    add_flags(parser, AgentParameters, exclude=PER_AGENT, required=("policy",))
     parser.add_argument(
         "--agent",
         action="append",
@@ -47,21 +41,19 @@ def parse(argv: list[str]) -> argparse.Namespace:
 def main(args: list[str] | None = None) -> None:
     argv = sys.argv[1:] if args is None else args
     own = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
-    options = parse(own)
+    options = vars(parse(own))
+    agents = options.pop("agent")
 
     def make_nodes():
-        for spec in options.agent:
+        for spec in agents:
             namespace, index, robot = spec.split(":")
             yield AgentNode(
                 name=agent_node_name(robot),
                 namespace=namespace or None,
                 overrides=[
-                    Parameter("task", value=options.task),
-                    Parameter("policy", value=options.policy),
+                    *(Parameter(name, value=value) for name, value in options.items()),
                     Parameter("agent_index", value=int(index)),
                     Parameter("robot_name", value=robot),
-                    Parameter("request_budget_s", value=options.request_budget_s),
-                    Parameter("stale_after_s", value=options.stale_after_s),
                 ],
             )
 

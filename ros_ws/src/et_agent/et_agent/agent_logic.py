@@ -27,13 +27,6 @@ from et_core.layout import (
 )
 from et_core.modes import comm_mode
 
-REALTIME_REQUEST_BUDGET_S = 0.1
-"""How long an agent on the wall clock waits for its field answer, from the broadcast's
-arrival, before acting on what it holds [s]. A decision must fit the 0.25 s control period:
-0.1 s leaves more than half of it. The real-time graph on this 2-core machine answered 95% of
-the steps within 0.05 s but missed 4-12% of the requested fields at that budget, 0.3% at 0.1 s
-and none at 0.15 s (scripts/bench_answer_budget.py, docs/benchmarks.md, session 20)."""
-
 
 @dataclass
 class Decision:

@@ -18,14 +18,14 @@ import numpy as np
 import rclpy
 from et_core.config import load_task_config
 from et_core.layout import MASKED_VALUE, PolicyError
-from et_core.names import AGENT_STEPS, BROADCAST, ESTOP, absolute, agent_node_name, request_service
+from et_core.names import AGENT_STEPS, BROADCAST, agent_node_name, request_service
 from et_core.runtime import load_runtime
 from et_core.tasks import command_spec
 from et_interfaces.msg import AgentStep, PayloadBroadcast
 from et_interfaces.srv import RequestFields
 from et_ros.commands import codec
 from et_ros.main import run_nodes
-from et_ros.params import described
+from et_ros.params import declare
 from et_ros.qos import LATCHED, RELIABLE, RELIABLE_PUBLISHED
 from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock, ClockType
@@ -36,68 +36,28 @@ from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
 from et_agent.agent_logic import (
-    REALTIME_REQUEST_BUDGET_S,
     AgentLogic,
     Answer,
     BroadcastKind,
     PendingStep,
     StepCycle,
 )
+from et_agent.contract import AgentParameters
 from et_agent.safety import LatchFile, SafetyConfig, SafetyLayer
 
-# Every parameter, described (et_ros.params): read once at start-up, so all are read-only;
-# rclpy refuses a value outside a (low, high) range at declaration, so no bound is rechecked.
-PARAMETERS = {
-    "agent_index": ("index i of this agent in the team (0 .. N-1)", 0, 255),
-    "request_budget_s": (
-        "wait at most this long for the server's answer; fields not answered by then count as not received [s]",
-        1e-4,
-        60.0,
-    ),
-    "task": ("task name (pushing, transport) or task YAML path: the policy's task",),
-    "policy": ("policy directory (with policy_runtime.json/.npz); required",),
-    "robot_name": ("the robot this agent commands (default robot_<agent_index>)",),
-    "stale_after_s": ("stop the robot when no broadcast came for this long [s]", 0.01, 600.0),
-    "dry_run": ("robot mode: publish commands on <cmd_topic>_preview only",),
-    "cmd_topic": (
-        (
-            "command topic (default /<robot_name>/<the task's>: cmd_vel for pushing, cmd_wrench "
-            "for transport)"
-        ),
-    ),
-    "cmd_type": (
-        (
-            "the command message: the task's kind (twist for pushing, wrench for transport) or "
-            "<kind>_stamped; '' = the task's kind, unstamped"
-        ),
-    ),
-    "safety": (
-        "robot mode: filter every command through the safety layer (clamp, watchdog, e-stop, geofence)",
-    ),
-    "workspace": ("safety: geofence [x_min, y_min, x_max, y_max] in m ([0.0]: none)",),
-    "max_speed_mps": ("safety: stricter |u_v| bound (0: the trained one) [m/s]", 0.0, 10.0),
-    "max_turn_rate_radps": (
-        "safety: stricter |u_omega| bound (0: the trained one) [rad/s]",
-        0.0,
-        20.0,
-    ),
-    "watchdog_s": (
-        "safety: zero when the mocap pose, broadcast or answers are older [s]",
-        0.01,
-        60.0,
-    ),
-    "use_estop": ("safety: require a live e-stop heartbeat to move",),
-    "estop_timeout_s": (
-        "safety: an e-stop heartbeat older than this stops the robot [s]",
-        0.01,
-        60.0,
-    ),
-    "mocap_pose_topic": (
-        "safety: this robot's mocap pose topic (default /vrpn_mocap/<robot_name>/pose)",
-    ),
-    "estop_topic": ("safety: the latched std_msgs/Bool e-stop topic (True = stop)",),
-    "latch_file": ("safety: the e-stop latch's file: a restarted agent starts stopped",),
+
+def _cmd_topic(v: dict) -> str:
+    """``cmd_topic``'s default: the task's command topic of this robot (a preview in dry run)."""
+    topic = f"/{v['robot_name']}/{command_spec(v['task']).topic}"
+    return topic + ("_preview" if v["dry_run"] else "")
+
+
+DERIVED = {
+    "robot_name": lambda v: f"robot_{v['agent_index']}",
+    "cmd_topic": _cmd_topic,
+    "mocap_pose_topic": lambda v: f"/vrpn_mocap/{v['robot_name']}/pose",
 }
+"""The defaults that follow from other parameters (``AgentParameters``' ``derived`` fields)."""
 
 
 class AgentNode(Node):
@@ -107,11 +67,11 @@ class AgentNode(Node):
         self, name: str = "et_agent", namespace: str | None = None, overrides: list | None = None
     ) -> None:
         super().__init__(name, namespace=namespace, parameter_overrides=overrides or [])
-        p = described(self, PARAMETERS)
-        self.index = int(p("agent_index", 0).value)
-        self.cycle = StepCycle(float(p("request_budget_s", REALTIME_REQUEST_BUDGET_S).value))
-        self.config = load_task_config(p("task", "pushing").value)
-        policy_dir = p("policy", "").value
+        p = declare(self, AgentParameters, derived=DERIVED)
+        self.index = p.agent_index
+        self.cycle = StepCycle(p.request_budget_s)
+        self.config = load_task_config(p.task)
+        policy_dir = p.policy
         if not policy_dir:
             raise PolicyError("parameter 'policy' (a policy directory) is required")
         # The torch-free runtime (et_core.runtime): a robot needs neither torch nor a simulator.
@@ -120,20 +80,18 @@ class AgentNode(Node):
         layout = policy.layout
         self.logic = AgentLogic(self.index, self.config, policy, layout)
         n = self.config.num_agents
-        self.robot_name = p("robot_name", f"robot_{self.index}").value
-        self.stale_after_s = float(p("stale_after_s", 0.5).value)
+        self.robot_name = p.robot_name
+        self.stale_after_s = p.stale_after_s
         self.num_dims = layout.num_dims
         self.num_fields = layout.num_fields
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         # Robot mode: commands go through the safety layer; dry-run publishes previews only.
-        self.dry_run = bool(p("dry_run", False).value)
+        self.dry_run, cmd_topic = p.dry_run, p.cmd_topic
         command = command_spec(self.config)
         self.codec = codec(command.kind)
-        default_cmd = f"/{self.robot_name}/{command.topic}" + ("_preview" if self.dry_run else "")
-        cmd_topic = p("cmd_topic", default_cmd).value
         if self.dry_run and not cmd_topic.endswith("_preview"):
             raise ValueError(f"dry_run publishes to a *_preview topic only, not {cmd_topic}")
-        cmd_type = p("cmd_type", "").value or command.kind
+        cmd_type = p.cmd_type or command.kind
         if cmd_type not in (command.kind, f"{command.kind}_stamped"):
             raise ValueError(
                 f"parameter cmd_type must be {command.kind} or {command.kind}_stamped for task "
@@ -143,7 +101,7 @@ class AgentNode(Node):
         self.cmd_pub = self.create_publisher(
             self.codec.stamped if self.stamped else self.codec.message, cmd_topic, 10
         )
-        self.safety = self._make_safety(p, policy) if bool(p("safety", False).value) else None
+        self.safety = self._make_safety(p, policy) if p.safety else None
         self.step_pub = self.create_publisher(AgentStep, AGENT_STEPS, RELIABLE_PUBLISHED)
         self.client = self.create_client(RequestFields, request_service(self.robot_name))
         self.create_subscription(PayloadBroadcast, BROADCAST, self.on_broadcast, RELIABLE)
@@ -163,29 +121,28 @@ class AgentNode(Node):
             f"({policy.comm_mode}, numpy runtime), Python {sys.version.split()[0]}"
         )
 
-    def _make_safety(self, p, policy) -> SafetyLayer:
-        workspace = list(p("workspace", [0.0]).value)
+    def _make_safety(self, p: AgentParameters, policy) -> SafetyLayer:
+        workspace = list(p.workspace)
         if len(workspace) not in (1, 4):
             raise ValueError(f"workspace needs [x_min, y_min, x_max, y_max], got {workspace}")
-        max_speed = float(p("max_speed_mps", 0.0).value)
-        max_turn = float(p("max_turn_rate_radps", 0.0).value)
+        max_speed, max_turn = p.max_speed_mps, p.max_turn_rate_radps
         config = SafetyConfig(
             control_low=tuple(policy.metadata["control_low"]),
             control_high=tuple(policy.metadata["control_high"]),
             max_speed_mps=max_speed or None,
             max_turn_rate_radps=max_turn or None,
-            stale_after_s=float(p("watchdog_s", 0.5).value),
-            use_estop=bool(p("use_estop", True).value),
-            estop_timeout_s=float(p("estop_timeout_s", 0.5).value),
+            stale_after_s=p.watchdog_s,
+            use_estop=p.use_estop,
+            estop_timeout_s=p.estop_timeout_s,
             workspace=tuple(workspace) if len(workspace) == 4 else None,
         )
-        pose_topic = p("mocap_pose_topic", f"/vrpn_mocap/{self.robot_name}/pose").value
+        pose_topic = p.mocap_pose_topic
         self.create_subscription(PoseStamped, pose_topic, self.on_pose, qos_profile_sensor_data)
         # Every e-stop publisher must be heard, whatever its QoS: the latched (transient-local,
         # reliable) subscription gets a stop published before we started, and a best-effort
         # volatile one matches every other publisher (a volatile or best-effort publisher does
         # not match the latched subscription, and its stop would be silently lost).
-        estop_topic = p("estop_topic", absolute(ESTOP)).value
+        estop_topic = p.estop_topic
         self.create_subscription(Bool, estop_topic, self.on_estop, LATCHED)
         self.create_subscription(Bool, estop_topic, self.on_estop, qos_profile_sensor_data)
         # The deliberate reset of the latched e-stop (refused while a source still says stop).
@@ -193,7 +150,7 @@ class AgentNode(Node):
         self.create_timer(0.1, self.safety_watchdog, clock=self.steady)
         self.safety_reasons: list[str] = []
         safety = SafetyLayer(config)
-        latch_path = p("latch_file", "").value
+        latch_path = p.latch_file
         self.latch = LatchFile(latch_path) if latch_path else None
         if self.latch is not None and self.latch.engaged():
             safety.state.estop_engaged = True

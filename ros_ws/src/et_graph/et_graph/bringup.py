@@ -13,12 +13,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from et_agent.agent_logic import REALTIME_REQUEST_BUDGET_S
+from et_agent.contract import AgentParameters
+from et_core.contract import checked, default
 from et_core.names import agent_node_name
+from et_server.contract import RecorderParameters, ServerParameters
+from et_sim.contract import SimParameters
 
-REQUEST_BUDGET_S = {"lockstep": 1.0, "realtime": REALTIME_REQUEST_BUDGET_S}
+REQUEST_BUDGET_S = {"lockstep": 1.0, "realtime": default(AgentParameters, "request_budget_s")}
 """How long an agent waits for its field answers, by mode: a decision must fit the 0.25 s period
-in real time (et_agent.agent_logic); in lockstep the simulator waits for the agents anyway."""
+in real time (``AgentParameters.request_budget_s``); in lockstep the simulator waits for the
+agents anyway."""
 
 REALTIME_BUDGET_SHARE = 0.4
 """Real time, a task with a shorter control period than pushing's 0.25 s (transport: 0.1 s):
@@ -32,8 +36,16 @@ def request_budget_s(mode: str, control_period_s: float) -> float:
     return min(REQUEST_BUDGET_S["realtime"], REALTIME_BUDGET_SHARE * control_period_s)
 
 
-STALE_BROADCAST_S = 0.5
+STALE_BROADCAST_S = default(AgentParameters, "stale_after_s")
 """Real time: an agent stops its robot when no broadcast came for this long [s]."""
+
+CONTRACTS: dict[tuple[str, str], type] = {
+    ("et_sim", "sim_node"): SimParameters,
+    ("et_server", "server_node"): ServerParameters,
+    ("et_server", "recorder_node"): RecorderParameters,
+    ("et_agent", "agent_node"): AgentParameters,
+}
+"""Each node executable's parameter contract (``et_core.contract``)."""
 
 
 @dataclass(frozen=True)
@@ -49,9 +61,14 @@ class NodeSpec:
     namespace: str = ""
     """``""`` or ``/team_<t>`` (several teams in one world)."""
     parameters: dict[str, Any] = field(default_factory=dict)
-    """Parameter name -> value, each declared in the node's ``PARAMETERS`` table."""
+    """Parameter name -> value, each a field of the node's contract (:data:`CONTRACTS`)."""
     rename: bool = False
     """Whether the node name differs from the executable's default (``-r __node:=``)."""
+
+    def __post_init__(self) -> None:
+        # A name the node does not declare, or a value it would refuse, fails here, before any
+        # process starts (and in the plan's tests, on any machine).
+        checked(CONTRACTS[(self.package, self.executable)], self.parameters)
 
 
 def team_namespace(teams: int, team: int) -> str:
@@ -199,6 +216,7 @@ def params_file_content(specs: list[NodeSpec]) -> dict[str, dict[str, dict[str, 
 
 
 __all__ = [
+    "CONTRACTS",
     "REQUEST_BUDGET_S",
     "STALE_BROADCAST_S",
     "NodeSpec",

@@ -20,7 +20,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from et_core.mocap import DEFAULT_POSE_RELIABILITY, POSE_RELIABILITY_CHOICES
+from et_core.contract import default
+from et_core.mocap import POSE_RELIABILITY_CHOICES
 from et_core.names import (
     AGENT_STEPS,
     BROADCAST,
@@ -36,7 +37,7 @@ from et_core.names import (
     in_namespace,
 )
 from et_ros.main import WATCHDOG_MARK
-from et_sim.defaults import SIM_DEFAULTS
+from et_sim.contract import MODES, SimParameters
 
 from et_graph.bringup import (  # noqa: F401 - REQUEST_BUDGET_S re-exported (replay)
     REQUEST_BUDGET_S,
@@ -98,23 +99,26 @@ class EpisodeReport:
     """Every node restarted during the episode, with its exit code and the step."""
 
 
+def _sim(name: str):
+    """The simulator's default of ``name`` (``et_sim.contract``): written there only."""
+    return default(SimParameters, name)
+
+
 @dataclass
 class GraphOptions:
     """One run of the graph: what runs, how fast, where it records (``run_graph.py``'s flags
     are generated from these fields, so each default is written here only)."""
 
-    task: str = SIM_DEFAULTS["task"]
+    task: str = _sim("task")
     """Task config (a registered name or a YAML path) every node loads."""
     policy: str = ""
     """Policy directory (required to start agents)."""
-    mode: str = field(default=SIM_DEFAULTS["mode"], metadata={"choices": ("lockstep", "realtime")})
+    mode: str = field(default=_sim("mode"), metadata={"choices": MODES})
     """lockstep: the simulator waits for every agent's decision (= offline); realtime: it runs
     on the wall clock and a late decision is late, as on robots."""
-    speed: float = SIM_DEFAULTS["speed"]
+    speed: float = _sim("speed")
     """Realtime: multiple of real time."""
-    mocap_rate_hz: float = field(
-        default=SIM_DEFAULTS["mocap_rate_hz"], metadata={"flag": "mocap_rate"}
-    )
+    mocap_rate_hz: float = field(default=_sim("mocap_rate_hz"), metadata={"flag": "mocap_rate"})
     """How often the simulator publishes every body's pose, as a mocap server [Hz]."""
     domain_id: int | None = None
     """ROS_DOMAIN_ID of the run (default: one of 100-200 with no Fast DDS shared-memory
@@ -123,7 +127,7 @@ class GraphOptions:
     """MCAP file the recorder writes (None: no recorder)."""
     log_dir: str = "runs/graph/logs"
     """Where every node's log (and the servers' state files) go."""
-    lockstep_timeout_s: float = SIM_DEFAULTS["lockstep_timeout_s"]
+    lockstep_timeout_s: float = _sim("lockstep_timeout_s")
     """Lockstep: an agent silent this long (wall) is declared lost; well above the 1 s answer
     budget, so that only a dead agent, not a loaded machine, loses its robot."""
     robot_env_script: str | None = None
@@ -133,13 +137,11 @@ class GraphOptions:
     max_restarts: int = 2
     """A server or agent process that dies is restarted up to this many times per run; then
     the run stops (every robot gets a zero command)."""
-    failure: str = field(
-        default=SIM_DEFAULTS["failure"], metadata={"choices": ("config", "disabled")}
-    )
+    failure: str = field(default=_sim("failure"), metadata={"choices": ("config", "disabled")})
     """config: the task's actuator failure; disabled: no robot fails."""
-    teams: int = SIM_DEFAULTS["teams"]
+    teams: int = _sim("teams")
     """Teams of N robots, each with its own payload and server, side by side in one world."""
-    team_spacing_m: float = SIM_DEFAULTS["team_spacing_m"]
+    team_spacing_m: float = _sim("team_spacing_m")
     """Distance between the teams' origins along y [m]."""
     agents_per_process: int = 1
     """Agent nodes per process (one executor); >1 keeps large graphs' process count modest."""
@@ -148,7 +150,7 @@ class GraphOptions:
     0.1 in real time (a decision must fit the 0.25 s period), 1.0 in lockstep (the simulator
     waits for every agent, so a loaded machine must not change the episode)."""
     pose_reliability: str = field(
-        default=DEFAULT_POSE_RELIABILITY, metadata={"choices": POSE_RELIABILITY_CHOICES}
+        default=_sim("pose_reliability"), metadata={"choices": POSE_RELIABILITY_CHOICES}
     )
     """Mocap pose QoS, simulator and servers alike: ``best_effort`` (what vrpn_mocap offers;
     samples may be dropped under load) or ``reliable`` (none lost: lockstep = offline exactly)."""

@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib
 
 from et_ros.main import run_nodes
-from et_ros.params import described
+from et_ros.params import declare
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import (
@@ -20,6 +20,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
+from et_server.contract import RecorderParameters
 from et_server.recording import McapRecorder
 
 QOS_YAML = """- history: {history}
@@ -46,29 +47,13 @@ def message_class(type_name: str):
     return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
-# Every parameter, described (et_ros.params): read once at start-up, so all are read-only;
-# rclpy refuses a value outside a (low, high) range at declaration, so no bound is rechecked.
-PARAMETERS = {
-    "output": ("the MCAP file to write",),
-    "topic_prefixes": ("record every topic whose name starts with one of these",),
-    "flush_period_s": (
-        "close a chunk this often: a killed recorder loses at most this much [s]",
-        0.01,
-        3600.0,
-    ),
-}
-
-
 class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("et_recorder")
-        p = described(self, PARAMETERS)
-        self.output = p("output", "run.mcap").value
-        self.prefixes = list(
-            p("topic_prefixes", ["/vrpn_mocap/", "/et/", "/clock", "/robot_", "/team_"]).value
-        )
+        p = declare(self, RecorderParameters)
+        self.output, self.prefixes = p.output, list(p.topic_prefixes)
         # Close a chunk this often: a SIGKILL loses at most this much (et_server recover).
-        flush_period_s = float(p("flush_period_s", 0.5).value)
+        flush_period_s = p.flush_period_s
         self.recorder = McapRecorder(self.output)
         self.wall = Clock(clock_type=ClockType.SYSTEM_TIME)
         self.subscriptions_by_topic = {}

@@ -20,12 +20,7 @@ import os
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from et_core.config import load_task_config
 from et_core.geometry import goal_problem
-from et_core.mocap import (
-    DEFAULT_POSE_RELIABILITY,
-    POSE_RELIABILITY_CHOICES,
-    REJECTION_REASONS,
-    yaw_from_quaternion,
-)
+from et_core.mocap import POSE_RELIABILITY_CHOICES, REJECTION_REASONS, yaw_from_quaternion
 from et_core.names import (
     BROADCAST,
     COMM_COST,
@@ -40,7 +35,7 @@ from et_interfaces.msg import CommCost, CommEvent, PayloadBroadcast, StepTick
 from et_interfaces.srv import RequestFields, ResetEpisode, SetGoal
 from et_ros.commands import codec
 from et_ros.main import run_nodes
-from et_ros.params import described
+from et_ros.params import declare
 from et_ros.qos import RELIABLE, RELIABLE_PUBLISHED
 from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock, ClockType
@@ -48,6 +43,7 @@ from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
+from et_server.contract import ServerParameters
 from et_server.server_logic import (
     FreezeTrigger,
     ObservationServer,
@@ -86,101 +82,38 @@ def stamp_seconds(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-# Every parameter, described (et_ros.params): read once at start-up, so all are read-only;
-# rclpy refuses a value outside a (low, high) range at declaration, so no bound is rechecked.
-PARAMETERS = {
-    "task": ("task name or task YAML path",),
-    "mocap_prefix": ("mocap topics are <mocap_prefix>/<body>/<pose_suffix>",),
-    "pose_suffix": ("see mocap_prefix",),
-    "robot_names": ("the robots, in agent order",),
-    "payload_name": ("the payload's mocap body name",),
-    "applied_input_topic": (
-        (
-            "the robots' applied inputs: /<robot>/<applied_input_topic> ('' = the task's: "
-            "applied_cmd_vel for pushing, applied_wrench for transport)"
-        ),
-    ),
-    "snapshot_timeout_s": (
-        "freeze a step's snapshot after this long even without every pose [s]",
-        0.001,
-        60.0,
-    ),
-    "origin_y_m": (
-        "this team's origin in a shared world (its mocap y is shifted by it) [m]",
-        -1e3,
-        1e3,
-    ),
-    "velocity_window": ("mocap samples in the least-squares velocity estimate", 2, 1000),
-    "stale_after_s": ("a body's pose older than this is not delivered [s]", 0.001, 60.0),
-    "requests_per_step": (
-        "rejected requests per agent service and step still published as events",
-        0,
-        10000,
-    ),
-    "state_file": (
-        "where the running episode's ledger and poses are kept for a restart ('' = off)",
-    ),
-    "pose_topics": (
-        "per body, payload first: remapped pose topics ([''] = the mocap_prefix scheme)",
-    ),
-    "pose_queue_depth": (
-        "pose subscription depth (a lockstep step's samples arrive in one burst)",
-        1,
-        100000,
-    ),
-    "pose_reliability": ("best_effort (matches any publisher) or reliable (loses no sample)",),
-    "snapshot_trigger": (
-        "tick: freeze on the simulator's tick; timer: every control period (robot mode)",
-    ),
-    "applied_input_type": (
-        (
-            "stamped (the task's command kind with a header: TwistStamped, WrenchStamped) or plain "
-            "(Twist, Wrench: stamped on arrival)"
-        ),
-    ),
-    "resend_after_s": (
-        "re-send the broadcast to agents that have not asked yet after this long [s]",
-        0.001,
-        60.0,
-    ),
-}
-
-
 class ServerNode(Node):
     """Client-server scenario of the paper: the server aggregates, agents choose what to get."""
 
     def __init__(self) -> None:
         super().__init__("et_server")
-        p = described(self, PARAMETERS)
-        self.config = load_task_config(p("task", "pushing").value)
+        self.config = None
+        p = declare(self, ServerParameters, derived={"robot_names": self._robot_names})
         n = self.config.num_agents
-        prefix = p("mocap_prefix", "/vrpn_mocap").value
-        suffix = p("pose_suffix", "pose").value
-        self.robot_names = list(p("robot_names", [f"robot_{i}" for i in range(n)]).value)
-        payload = p("payload_name", "payload").value
+        self.robot_names, payload = list(p.robot_names), p.payload_name
         command = command_spec(self.config)
         self.codec = codec(command.kind)
-        applied_topic = p("applied_input_topic", "").value or command.applied_topic
-        self.freeze_trigger = FreezeTrigger(float(p("snapshot_timeout_s", 0.5).value))
+        applied_topic = p.applied_input_topic or command.applied_topic
+        self.freeze_trigger = FreezeTrigger(p.snapshot_timeout_s)
         # A team's mocap poses are shifted by its origin in a shared world; its policy works in
         # the team frame.
-        self.origin_y_m = float(p("origin_y_m", 0.0).value)
+        self.origin_y_m = p.origin_y_m
         self.logic = ObservationServer(
             self.config,
             [payload, *self.robot_names],
-            velocity_window=int(p("velocity_window", 2).value),
-            stale_after_s=float(p("stale_after_s", 0.5).value),
-            requests_per_step=int(p("requests_per_step", 4).value),
+            velocity_window=p.velocity_window,
+            stale_after_s=p.stale_after_s,
+            requests_per_step=p.requests_per_step,
         )
         self.applied_stamp = [None] * n
         # Where the running episode's cost ledger is kept (written at every charge), so that a
         # server restarted mid-episode resumes it instead of starting C from zero ("": off).
-        self.state_file = p("state_file", "").value
+        self.state_file = p.state_file
         self.was_reset = False
         bodies = [payload, *self.robot_names]
-        pose_topics = list(p("pose_topics", [""]).value)  # per body, payload first; remaps
+        pose_topics = list(p.pose_topics)  # per body, payload first; remaps
         if pose_topics == [""]:
-            pose_topics = [f"{prefix}/{name}/{suffix}" for name in bodies]
+            pose_topics = [f"{p.mocap_prefix}/{name}/{p.pose_suffix}" for name in bodies]
         if len(pose_topics) != len(bodies):
             raise ValueError(
                 f"pose_topics needs {len(bodies)} topics (payload first), got {len(pose_topics)}"
@@ -189,18 +122,12 @@ class ServerNode(Node):
         # period's samples (30 at 120 Hz) arrive in one burst, and sensor QoS's depth of 5 would
         # drop some of them at random, so the finite-difference velocity would span a different
         # interval from run to run.
-        depth = int(p("pose_queue_depth", 100).value)
         # best_effort matches any publisher; reliable (only against a reliable publisher, e.g.
         # the simulator with pose_reliability:=reliable) loses no sample, so a lockstep run is
         # the offline episode exactly: a best-effort reader may drop samples under CPU load.
-        reliability = p("pose_reliability", DEFAULT_POSE_RELIABILITY).value
-        if reliability not in POSE_RELIABILITY:
-            raise ValueError(
-                f"pose_reliability must be one of {list(POSE_RELIABILITY)}, got {reliability!r}"
-            )
         pose_qos = QoSProfile(
-            depth=depth,
-            reliability=POSE_RELIABILITY[reliability],
+            depth=p.pose_queue_depth,
+            reliability=POSE_RELIABILITY[p.pose_reliability],
             durability=qos_profile_sensor_data.durability,
         )
         for name, topic in zip(bodies, pose_topics):
@@ -209,13 +136,8 @@ class ServerNode(Node):
             )
         # tick: freeze when the simulator says step k is posed (sim, lockstep or real time);
         # timer: freeze every control period on this node's clock (robot mode, real mocap).
-        self.trigger = p("snapshot_trigger", "tick").value
-        if self.trigger not in ("tick", "timer"):
-            raise ValueError(f"snapshot_trigger must be tick or timer, got {self.trigger!r}")
-        applied_type = p("applied_input_type", "stamped").value
-        if applied_type not in ("stamped", "plain"):
-            raise ValueError(f"applied_input_type must be stamped or plain, got {applied_type!r}")
-        self.applied_stamped = applied_type == "stamped"
+        self.trigger = p.snapshot_trigger
+        self.applied_stamped = p.applied_input_type == "stamped"
         for index, name in enumerate(self.robot_names):
             self.create_subscription(
                 self.codec.stamped if self.applied_stamped else self.codec.message,
@@ -266,11 +188,16 @@ class ServerNode(Node):
         self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
         # Re-send the current broadcast to agents that have not asked for this step yet: a
         # late-matched subscription or a lost message must not cost an agent its step.
-        self.resend_after_s = float(p("resend_after_s", 0.2).value)
+        self.resend_after_s = p.resend_after_s
         self.current: PayloadBroadcast | None = None
         self.current_sent_s = 0.0
         self.create_timer(0.05, self.resend, clock=self.steady)
         self.get_logger().info(f"ready: task {self.config.task}, robots {self.robot_names}")
+
+    def _robot_names(self, values: dict) -> list[str]:
+        """``robot_names``'s default: ``robot_<i>`` for each agent of the task."""
+        self.config = load_task_config(values["task"])
+        return [f"robot_{i}" for i in range(self.config.num_agents)]
 
     def on_period(self) -> None:
         """Timer trigger: freeze the newest poses as control step k of the running episode."""

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from builtin_interfaces.msg import Time
 from et_core.config import load_task_config
 from et_core.geometry import goal_problem
-from et_core.mocap import POSE_RELIABILITY_CHOICES, quaternion_from_yaw
+from et_core.mocap import quaternion_from_yaw
 from et_core.names import (
     AGENT_STEPS,
     BROADCAST,
@@ -40,7 +40,7 @@ from et_interfaces.msg import AgentStep, EpisodeResult, PayloadBroadcast, StepTi
 from et_interfaces.srv import ResetEpisode, SetGoal
 from et_ros.commands import codec
 from et_ros.main import run_nodes
-from et_ros.params import described
+from et_ros.params import declare
 from et_ros.qos import RELIABLE, RELIABLE_PUBLISHED
 from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock, ClockType
@@ -48,7 +48,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from et_sim.defaults import SIM_DEFAULTS
+from et_sim.contract import FAILURES, SimParameters
 from et_sim.sim_logic import (
     AckOutcome,
     CommandHold,
@@ -89,90 +89,29 @@ class Team:
         self.barrier = LockstepBarrier(self.sim)
 
 
-# Every parameter, described (et_ros.params): read once at start-up, so all are read-only;
-# rclpy refuses a value outside a (low, high) range at declaration, so no bound is rechecked.
-PARAMETERS = {
-    "task": ("task name or task YAML path (any registered task: pushing, transport, ...)",),
-    "mode": ("lockstep (wait for every agent each step) or realtime",),
-    "speed": ("realtime: multiple of real time", 0.01, 100.0),
-    "mocap_rate_hz": ("mocap pose rate per body [Hz]", 1.0, 10000.0),
-    "mocap_prefix": ("pose topics are <mocap_prefix>/<body>/pose",),
-    "frame_id": ("frame of the published poses",),
-    "lockstep_timeout_s": (
-        "lockstep: an agent silent this long is declared lost, its robot stops [s]",
-        0.01,
-        3600.0,
-    ),
-    "contact_model": ("spring (the paper's, as trained) or pymunk",),
-    "failure": ("config (the task's actuator failure), or disabled",),
-    "teams": ("independent teams in one world", 1, 16),
-    "team_spacing_m": ("distance between the teams' origins along y [m]", 0.0, 1e3),
-    "robot_names": ("the robots, in agent order",),
-    "payload_name": ("the payload's mocap body name",),
-    "publish_clock": (
-        "publish /clock and stamp sim time (false: wall-clock stamps, as a mocap driver)",
-    ),
-    "pose_reliability": ("best_effort (as vrpn_mocap) or reliable",),
-    "pose_noise_m": ("mocap position noise std [m]", 0.0, 10.0),
-    "pose_noise_rad": ("mocap yaw noise std [rad]", 0.0, 10.0),
-    "pose_dropout": ("probability that a pose sample is not published", 0.0, 1.0),
-    "noise_seed": ("seed of the mocap noise and dropouts", 0, 2**31 - 1),
-    "resend_after_s": (
-        "lockstep: re-send the step's poses and tick after this long [s]",
-        0.001,
-        60.0,
-    ),
-}
-
-
 class SimNode(Node):
     """Pushing world(s) + mocap-style pose publisher."""
 
     def __init__(self) -> None:
         super().__init__("et_sim")
-        p = described(self, PARAMETERS)
-        task = p("task", SIM_DEFAULTS["task"]).value
-        self.mode = p("mode", SIM_DEFAULTS["mode"]).value
-        if self.mode not in ("lockstep", "realtime"):
-            raise ValueError(f"parameter mode must be lockstep or realtime, got {self.mode!r}")
-        self.speed = float(p("speed", SIM_DEFAULTS["speed"]).value)
-        self.mocap_rate_hz = float(p("mocap_rate_hz", SIM_DEFAULTS["mocap_rate_hz"]).value)
-        prefix = p("mocap_prefix", "/vrpn_mocap").value
-        self.frame_id = p("frame_id", "world").value
-        self.lockstep_timeout_s = float(
-            p("lockstep_timeout_s", SIM_DEFAULTS["lockstep_timeout_s"]).value
-        )
-        contact_model = p("contact_model", "spring").value
-        # config | enabled | disabled (not on/off: YAML would read those as booleans)
-        failure = p("failure", SIM_DEFAULTS["failure"]).value
-        num_teams = int(p("teams", SIM_DEFAULTS["teams"]).value)
-        spacing = float(p("team_spacing_m", SIM_DEFAULTS["team_spacing_m"]).value)
-        self.config = load_task_config(task)
+        self.config = None
+        p = declare(self, SimParameters, derived={"robot_names": self._robot_names})
+        self.mode, self.speed, self.mocap_rate_hz = p.mode, p.speed, p.mocap_rate_hz
+        self.frame_id, self.publish_clock = p.frame_id, p.publish_clock
+        self.lockstep_timeout_s = p.lockstep_timeout_s
+        prefix, num_teams, spacing = p.mocap_prefix, p.teams, p.team_spacing_m
         n = self.config.num_agents
         command = command_spec(self.config)
         self.codec = codec(command.kind)
-        robot_names = list(p("robot_names", [f"robot_{i}" for i in range(n)]).value)
-        payload_name = p("payload_name", "payload").value
-        self.publish_clock = bool(p("publish_clock", True).value)
-        reliability = p("pose_reliability", SIM_DEFAULTS["pose_reliability"]).value
-        if reliability not in POSE_RELIABILITY_CHOICES:
-            raise ValueError(
-                f"pose_reliability must be one of {list(POSE_RELIABILITY_CHOICES)}, "
-                f"got {reliability!r}"
-            )
-        best_effort = reliability == "best_effort"
+        robot_names, payload_name = list(p.robot_names), p.payload_name
+        best_effort = p.pose_reliability == "best_effort"
         self.corruptor = PoseCorruptor(
-            float(p("pose_noise_m", 0.0).value),
-            float(p("pose_noise_rad", 0.0).value),
-            float(p("pose_dropout", 0.0).value),
-            int(p("noise_seed", 0).value),
+            p.pose_noise_m, p.pose_noise_rad, p.pose_dropout, p.noise_seed
         )
         if len(robot_names) != n:
             raise ValueError(f"robot_names has {len(robot_names)} names, the task has {n}")
-        choices = {"config": None, "enabled": True, "disabled": False}
-        if failure not in choices:
-            raise ValueError(f"parameter failure must be one of {list(choices)}, got {failure!r}")
-        failure_enabled = choices[failure]
+        failure_enabled = FAILURES[p.failure]
+        contact_model = p.contact_model
 
         # Sensor-data QoS as a mocap driver offers it, but a deeper history: in lockstep a
         # control period's samples leave in one burst. Reliable poses keep all samples (a slow
@@ -246,7 +185,7 @@ class SimNode(Node):
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.waiting_since: float | None = None
         self.last_sent_s = 0.0
-        self.resend_after_s = float(p("resend_after_s", 0.25).value)
+        self.resend_after_s = p.resend_after_s
         self.sim_time = 0.0
         self.sim_time_steady_s = self.steady_s()
         """Steady-clock time [s] at which ``sim_time`` was reached (real time: arrivals)."""
@@ -264,6 +203,11 @@ class SimNode(Node):
             f"{prefix}/<body>/pose, {num_teams} team(s): "
             + "; ".join(f"{tm.payload_name} + {tm.robot_names}" for tm in self.teams)
         )
+
+    def _robot_names(self, values: dict) -> list[str]:
+        """``robot_names``'s default: ``robot_<i>`` for each agent of the task."""
+        self.config = load_task_config(values["task"])
+        return [f"robot_{i}" for i in range(self.config.num_agents)]
 
     # ---- helpers --------------------------------------------------------------------------
     def stamp(self, sim_s: float):
