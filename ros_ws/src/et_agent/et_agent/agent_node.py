@@ -17,7 +17,7 @@ import sys
 import numpy as np
 import rclpy
 from et_core.config import load_task_config
-from et_core.layout import MASKED_VALUE, PolicyError
+from et_core.layout import PolicyError
 from et_core.names import AGENT_STEPS, BROADCAST, agent_node_name, request_service
 from et_core.runtime import load_runtime
 from et_core.tasks import command_spec
@@ -26,38 +26,20 @@ from et_interfaces.srv import RequestFields
 from et_ros.commands import codec
 from et_ros.main import run_nodes
 from et_ros.params import declare
-from et_ros.qos import LATCHED, RELIABLE, RELIABLE_PUBLISHED
-from geometry_msgs.msg import PoseStamped
+from et_ros.qos import RELIABLE, RELIABLE_PUBLISHED
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
-from std_msgs.msg import Bool
-from std_srvs.srv import Trigger
 
 from et_agent.agent_logic import (
     AgentLogic,
-    Answer,
     BroadcastKind,
     PendingStep,
     StepCycle,
 )
-from et_agent.contract import AgentParameters
-from et_agent.safety import LatchFile, SafetyConfig, SafetyLayer
-
-
-def _cmd_topic(v: dict) -> str:
-    """``cmd_topic``'s default: the task's command topic of this robot (a preview in dry run)."""
-    topic = f"/{v['robot_name']}/{command_spec(v['task']).topic}"
-    return topic + ("_preview" if v["dry_run"] else "")
-
-
-DERIVED = {
-    "robot_name": lambda v: f"robot_{v['agent_index']}",
-    "cmd_topic": _cmd_topic,
-    "mocap_pose_topic": lambda v: f"/vrpn_mocap/{v['robot_name']}/pose",
-}
-"""The defaults that follow from other parameters (``AgentParameters``' ``derived`` fields)."""
+from et_agent.contract import DERIVED, AgentParameters, stamped_command
+from et_agent.safety_wiring import SafetyWiring
+from et_agent.stepping import StepDecider
 
 
 class AgentNode(Node):
@@ -79,34 +61,30 @@ class AgentNode(Node):
         policy.check_task(self.config.task, self.config.num_agents)
         layout = policy.layout
         self.logic = AgentLogic(self.index, self.config, policy, layout)
+        self.decider = StepDecider(self.logic, self.config.num_agents, layout)
         n = self.config.num_agents
         self.robot_name = p.robot_name
         self.stale_after_s = p.stale_after_s
-        self.num_dims = layout.num_dims
-        self.num_fields = layout.num_fields
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         # Robot mode: commands go through the safety layer; dry-run publishes previews only.
         self.dry_run, cmd_topic = p.dry_run, p.cmd_topic
-        command = command_spec(self.config)
-        self.codec = codec(command.kind)
         if self.dry_run and not cmd_topic.endswith("_preview"):
             raise ValueError(f"dry_run publishes to a *_preview topic only, not {cmd_topic}")
-        cmd_type = p.cmd_type or command.kind
-        if cmd_type not in (command.kind, f"{command.kind}_stamped"):
-            raise ValueError(
-                f"parameter cmd_type must be {command.kind} or {command.kind}_stamped for task "
-                f"{self.config.task!r}, got {cmd_type!r}"
-            )
-        self.stamped = cmd_type.endswith("_stamped")
+        kind = command_spec(self.config).kind
+        self.codec, self.stamped = codec(kind), stamped_command(p.cmd_type, kind, self.config.task)
         self.cmd_pub = self.create_publisher(
             self.codec.stamped if self.stamped else self.codec.message, cmd_topic, 10
         )
-        self.safety = self._make_safety(p, policy) if p.safety else None
+        self.safety_io = (
+            SafetyWiring(self, p, policy, self.now_s, lambda: self.publish_command(np.zeros(2)))
+            if p.safety
+            else None
+        )
+        self.safety = self.safety_io.layer if self.safety_io is not None else None
         self.step_pub = self.create_publisher(AgentStep, AGENT_STEPS, RELIABLE_PUBLISHED)
         self.client = self.create_client(RequestFields, request_service(self.robot_name))
         self.create_subscription(PayloadBroadcast, BROADCAST, self.on_broadcast, RELIABLE)
         self.last_broadcast_s: float | None = None
-        self.last_own = np.full(self.num_dims, MASKED_VALUE)
         self.last_step_msg: AgentStep | None = None
         # Runs only while a step waits for its answer (started by the broadcast, cancelled when
         # the step is decided): polling at 200 Hz between steps cost each agent about a tenth
@@ -120,73 +98,6 @@ class AgentNode(Node):
             f"ready: agent {self.index} of {n}, robot {self.robot_name}, policy {policy_dir} "
             f"({policy.comm_mode}, numpy runtime), Python {sys.version.split()[0]}"
         )
-
-    def _make_safety(self, p: AgentParameters, policy) -> SafetyLayer:
-        workspace = list(p.workspace)
-        if len(workspace) not in (1, 4):
-            raise ValueError(f"workspace needs [x_min, y_min, x_max, y_max], got {workspace}")
-        max_speed, max_turn = p.max_speed_mps, p.max_turn_rate_radps
-        config = SafetyConfig(
-            control_low=tuple(policy.metadata["control_low"]),
-            control_high=tuple(policy.metadata["control_high"]),
-            max_speed_mps=max_speed or None,
-            max_turn_rate_radps=max_turn or None,
-            stale_after_s=p.watchdog_s,
-            use_estop=p.use_estop,
-            estop_timeout_s=p.estop_timeout_s,
-            workspace=tuple(workspace) if len(workspace) == 4 else None,
-        )
-        pose_topic = p.mocap_pose_topic
-        self.create_subscription(PoseStamped, pose_topic, self.on_pose, qos_profile_sensor_data)
-        # Every e-stop publisher must be heard, whatever its QoS: the latched (transient-local,
-        # reliable) subscription gets a stop published before we started, and a best-effort
-        # volatile one matches every other publisher (a volatile or best-effort publisher does
-        # not match the latched subscription, and its stop would be silently lost).
-        estop_topic = p.estop_topic
-        self.create_subscription(Bool, estop_topic, self.on_estop, LATCHED)
-        self.create_subscription(Bool, estop_topic, self.on_estop, qos_profile_sensor_data)
-        # The deliberate reset of the latched e-stop (refused while a source still says stop).
-        self.create_service(Trigger, "~/reset_estop", self.on_reset_estop)
-        self.create_timer(0.1, self.safety_watchdog, clock=self.steady)
-        self.safety_reasons: list[str] = []
-        safety = SafetyLayer(config)
-        latch_path = p.latch_file
-        self.latch = LatchFile(latch_path) if latch_path else None
-        if self.latch is not None and self.latch.engaged():
-            safety.state.estop_engaged = True
-            self.get_logger().error(
-                f"e-stop engaged before this agent started ({latch_path}): stopped until a reset"
-            )
-        return safety
-
-    def on_pose(self, msg: PoseStamped) -> None:
-        self.safety.on_pose(self.now_s(), msg.pose.position.x, msg.pose.position.y)
-
-    def on_estop(self, msg: Bool) -> None:
-        if msg.data and not self.safety.state.estop_engaged:
-            self.get_logger().error("e-stop engaged: stopping")
-            if self.latch is not None:
-                self.latch.save(True)
-        self.safety.on_estop(self.now_s(), msg.data)
-
-    def on_reset_estop(self, request: Trigger.Request, response: Trigger.Response):
-        response.success, response.message = self.safety.reset_estop(self.now_s())
-        if response.success and self.latch is not None:
-            self.latch.save(False)
-        # (rclpy refuses two severities from one logging call site: two calls.)
-        if response.success:
-            self.get_logger().warning(f"e-stop reset requested: {response.message}")
-        else:
-            self.get_logger().error(f"e-stop reset requested: {response.message}")
-        return response
-
-    def safety_watchdog(self) -> None:
-        reasons = self.safety.stop_reasons(self.now_s())
-        if reasons:
-            if reasons != self.safety_reasons:
-                self.get_logger().warning(f"robot held at zero: {'; '.join(reasons)}")
-            self.publish_command(np.zeros(2))
-        self.safety_reasons = reasons
 
     def publish_command(self, u: np.ndarray) -> np.ndarray:
         """Send ``u`` (through the safety layer in robot mode); returns what was sent."""
@@ -263,28 +174,13 @@ class AgentNode(Node):
     def finish(self, answer: RequestFields.Response | None) -> None:
         pending = self.cycle.take()
         self.pending_timer.cancel()
-        shape = (self.config.num_agents, self.num_dims, self.num_fields)
-        if answer is None:
-            decoded = Answer.none(*shape)
-        else:
-            if self.safety is not None:
-                self.safety.on_answer(self.now_s())
-            decoded = Answer.decode(
-                answer.accepted,
-                answer.values,
-                answer.received,
-                answer.own_values,
-                answer.error,
-                shape,
-            )
-            if decoded.error is not None:
-                self.get_logger().warning(f"step {pending.step}: request rejected: {decoded.error}")
-        if decoded.own is not None:
-            self.last_own = decoded.own
+        if answer is not None and self.safety is not None:
+            self.safety.on_answer(self.now_s())
+        decoded = self.decider.decode(answer)
+        if decoded.error is not None:
+            self.get_logger().warning(f"step {pending.step}: request rejected: {decoded.error}")
         msg = pending.broadcast
-        decision = self.logic.decide(
-            np.asarray(msg.values), self.last_own, decoded.others, decoded.received
-        )
+        decision = self.decider.decide(msg.values, decoded)
         self.publish_command(decision.u)
         self.stopped = False
         step = AgentStep(

@@ -91,3 +91,31 @@ class AgentParameters:
         absolute(ESTOP), "safety: the latched std_msgs/Bool e-stop topic (True = stop)"
     )
     latch_file: str = param("", "safety: the e-stop latch's file: a restarted agent starts stopped")
+
+
+def _cmd_topic(v: dict) -> str:
+    """``cmd_topic``'s default: the task's command topic of this robot (a preview in dry run)."""
+    from et_core.tasks import command_spec  # the task registry: only when a node starts
+
+    topic = f"/{v['robot_name']}/{command_spec(v['task']).topic}"
+    return topic + ("_preview" if v["dry_run"] else "")
+
+
+DERIVED = {
+    "robot_name": lambda v: f"robot_{v['agent_index']}",
+    "cmd_topic": _cmd_topic,
+    "mocap_pose_topic": lambda v: f"/vrpn_mocap/{v['robot_name']}/pose",
+}
+"""How the node computes its derived defaults (``et_ros.params.declare``) from the parameters
+declared before them."""
+
+
+def stamped_command(cmd_type: str, kind: str, task: str) -> bool:
+    """Whether ``cmd_type`` is the stamped message of the task's command ``kind``; a
+    ValueError of one line if it is another task's kind."""
+    chosen = cmd_type or kind
+    if chosen not in (kind, f"{kind}_stamped"):
+        raise ValueError(
+            f"parameter cmd_type must be {kind} or {kind}_stamped for task {task!r}, got {chosen!r}"
+        )
+    return chosen.endswith("_stamped")
