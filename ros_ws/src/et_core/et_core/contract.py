@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 ROS_BUILTIN = frozenset({"use_sim_time"})
-"""Parameters every rclpy node declares itself (no contract holds them)."""
+"""Parameters every ROS 2 node declares itself (no contract holds them)."""
 
 
 @dataclass(frozen=True)
