@@ -285,8 +285,6 @@ _WORK_PERIOD_ALLOWED = (
     'scope="session"',  # pytest's fixture scope
     "start_new_session",  # subprocess.Popen's argument
 )
-# Temporary (issue 32: the node modules are being rewritten; remove once clean).
-_WORK_PERIOD_EXCLUDED_FOR_NOW = frozenset({"ros_ws/src/et_agent/et_agent/agent_logic.py"})
 
 
 def test_tracked_files_name_dates_commits_and_issues_not_work_periods():
@@ -307,7 +305,7 @@ def test_tracked_files_name_dates_commits_and_issues_not_work_periods():
     this_file = Path(__file__).resolve().relative_to(REPO_ROOT.resolve()).as_posix()
     found = []
     for name in listed.decode().split("\0"):
-        if not name or name == this_file or name in _WORK_PERIOD_EXCLUDED_FOR_NOW:
+        if not name or name == this_file:
             continue
         path = REPO_ROOT / name
         if not path.is_file():
