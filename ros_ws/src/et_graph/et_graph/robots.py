@@ -51,7 +51,7 @@ def preflight(
     seconds are not the mocap's rate."""
     from et_core.policy import PolicyError, load_policy
     from geometry_msgs.msg import PoseStamped
-    from rclpy.qos import qos_profile_sensor_data
+    from rclpy.qos import QoSProfile, qos_profile_sensor_data
 
     problems = []
     config = load_task_config(rig.task)
@@ -76,10 +76,16 @@ def preflight(
         else:
             bad[topic] += 1
 
+    # Best effort (matches any mocap publisher) with a deep queue: a burst of samples (the
+    # simulated rig publishes each dynamics step's samples once it is integrated) must be
+    # counted, not dropped by sensor QoS's depth of 5.
+    counting_qos = QoSProfile(
+        depth=1000,
+        reliability=qos_profile_sensor_data.reliability,
+        durability=qos_profile_sensor_data.durability,
+    )
     subs = [
-        graph.node.create_subscription(
-            PoseStamped, t, lambda m, t=t: count(t, m), qos_profile_sensor_data
-        )
+        graph.node.create_subscription(PoseStamped, t, lambda m, t=t: count(t, m), counting_qos)
         for t in topics
     ]
     deadline = time.monotonic() + discovery_s

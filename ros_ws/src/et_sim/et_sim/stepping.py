@@ -113,7 +113,10 @@ class Stepper:
         self.sim_time = 0.0
         self.clock = clock
         self.sim_time_steady_s = clock()
-        """Steady-clock time [s] at which ``sim_time`` was reached (real time: arrivals)."""
+        """Steady-clock time [s] at which ``sim_time`` was reached."""
+        self.anchor: tuple[float, float] | None = None
+        """Real time: ``(simulation s, steady s)`` of the running episode's start, so the
+        simulation follows the wall clock (times ``speed``) however late a tick fires."""
         self.streamed_s = -math.inf
         """Newest stamp published on the pose streams and /clock: both stay in stamp order."""
 
@@ -164,6 +167,7 @@ class Stepper:
         for team in self.teams:
             self.out.poses(start_s, team.sim.world.poses(), team)
         self.streamed_s = start_s
+        self.anchor = (start_s, now_s)
         self.publish_step(now_s)
 
     # ---- lockstep -------------------------------------------------------------------------
@@ -232,19 +236,25 @@ class Stepper:
 
     # ---- real time ------------------------------------------------------------------------
     def arrival_s(self, now_s: float) -> float:
-        """A command arriving at steady time ``now_s``, on the simulation clock: the last
-        /clock time plus the wall time since."""
-        return self.sim_time + (now_s - self.sim_time_steady_s) * self.speed
+        """A command arriving at steady time ``now_s``, on the simulation clock (the episode's
+        anchor plus the wall time since, times ``speed``)."""
+        if self.anchor is None:
+            return self.sim_time + (now_s - self.sim_time_steady_s) * self.speed
+        sim_s, steady_s = self.anchor
+        return sim_s + (now_s - steady_s) * self.speed
 
     def realtime_tick(self) -> None:
         # In real time the world keeps running after the episode's T steps (as a real one
         # does); the episode result is published once, at step T. A dynamics step is
         # integrated once the clock has passed its end, with the commands as they arrived
         # during it (CommandHold), and its poses go out then.
+        # The target is the wall clock's (a tick that fires late, on a loaded machine, catches
+        # up instead of slowing the world down: counting one mocap period per tick ran it at
+        # 0.66-0.89x real time here under load).
         sim = self.sim
-        if not sim.active:
+        if not sim.active or self.anchor is None:
             return
-        target = self.sim_time + 1.0 / self.mocap_rate_hz
+        target = self.arrival_s(self.clock())
         while sim.now_s + sim.dt <= target + 1e-9:
             t0 = sim.now_s
             completed = False
@@ -256,4 +266,5 @@ class Stepper:
             self.publish_time(sim.now_s)
             if completed and sim.step <= sim.steps_per_episode:
                 self.publish_step(self.clock())
-        self.publish_time(target)
+        if target > self.sim_time:
+            self.publish_time(target)
