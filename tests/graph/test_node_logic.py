@@ -171,6 +171,7 @@ def test_the_timer_episode_runs_its_steps_and_survives_a_restart(pushing, tmp_pa
     assert keeper.next_timer_step(now_s=0.0) is None  # no episode yet
     keeper.reset(3, 11, timer=True)
     assert [keeper.next_timer_step(now_s=50.0 + k) for k in range(3)] == [0, 1, 2]
+    assert keeper.writer.flush()  # written in the background (StateWriter)
     assert ServerState.load(state_file).started_s == 50.0
     period = pushing.timing.control_period_s
     restarted = EpisodeKeeper(ObservationServer(pushing, BODIES), pushing, state_file, Log())
@@ -210,3 +211,19 @@ def test_an_agent_decides_without_an_answer_and_keeps_its_own_fields(pushing):
     width = len(ObservationServer(pushing, BODIES).builder.broadcast_labels)
     decision = decider.decide(np.zeros(width), decoded)
     assert decision.u.shape == (2,)
+
+
+def test_the_state_writer_keeps_the_newest_state_and_writes_it_whole(tmp_path):
+    """The server's state file is written in the background (a charge does not wait for the
+    disk); the newest submitted state is the file's content, never half a file."""
+    import json
+
+    from et_server.server_logic import StateWriter
+
+    path = tmp_path / "state.json"
+    writer = StateWriter(str(path))
+    for k in range(200):
+        writer.submit(json.dumps({"episode": 0, "k": k, "pad": "x" * 1000}))
+    assert writer.flush()
+    assert json.loads(path.read_text())["k"] == 199
+    assert not (tmp_path / "state.json.tmp").exists()

@@ -11,7 +11,7 @@ from typing import Any
 
 from et_core.config import TaskConfig
 
-from et_server.server_logic import ObservationServer, ServerState
+from et_server.server_logic import ObservationServer, ServerState, StateWriter
 
 
 class EpisodeKeeper:
@@ -24,6 +24,7 @@ class EpisodeKeeper:
         self.state_file = state_file
         """Where the running episode's cost ledger is kept (written at every charge), so that
         a server restarted mid-episode resumes it instead of starting C from zero ("": off)."""
+        self.writer = StateWriter(state_file) if state_file else None
         self.was_reset = False
         self.timer_step: int | None = None
         """Timer trigger: the next step to freeze (None: no episode runs)."""
@@ -31,8 +32,8 @@ class EpisodeKeeper:
 
     def save(self) -> None:
         """The episode, its ledger, goal and pose history, for a restart (atomically)."""
-        if self.state_file:
-            ServerState.of(self.logic, self.timer_started_s).save(self.state_file)
+        if self.writer is not None:
+            self.writer.submit(ServerState.of(self.logic, self.timer_started_s).to_json())
 
     def saved(self) -> ServerState | None:
         """The state file's content, or None when there is none (or it cannot be read, which

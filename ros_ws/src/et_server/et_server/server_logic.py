@@ -428,6 +428,10 @@ class ServerState:
 
     def save(self, path: str) -> None:
         """Written atomically (a temporary file renamed): a crash never leaves half a file."""
+        write_atomically(path, self.to_json())
+
+    def to_json(self) -> str:
+        """The state as the file holds it."""
         state = {
             "episode": self.episode,
             "ledger": self.ledger.to_dict(),
@@ -436,10 +440,7 @@ class ServerState:
             "poses": {name: [list(sample) for sample in s] for name, s in self.poses.items()},
             "seed": self.seed,
         }
-        tmp = f"{path}.tmp"
-        with open(tmp, "w") as stream:
-            json.dump(state, stream)
-        os.replace(tmp, path)
+        return json.dumps(state)
 
     @classmethod
     def load(cls, path: str) -> ServerState:
@@ -480,6 +481,60 @@ class ServerState:
                     track.add(*sample)
                 except PoseRejected:
                     continue
+
+
+def write_atomically(path: str, text: str) -> None:
+    """``text`` into ``path`` through a temporary file renamed over it."""
+    tmp = f"{path}.tmp"
+    with open(tmp, "w") as stream:
+        stream.write(text)
+    os.replace(tmp, path)
+
+
+class StateWriter:
+    """Writes the newest server state in a background thread, so that a charge costs the
+    request callback the state's serialisation only (tens of microseconds), not the file's
+    open, write and rename: written at every charge, those took 41% of the server's time in a
+    lockstep transport-high run (4 charges per 0.1 s step) and spaced its four answers ~12 ms
+    apart (py-spy, 2026-12-21). Writes are coalesced: the newest state wins. A crash loses at
+    most the state not yet written (the ms since the last charge)."""
+
+    def __init__(self, path: str) -> None:
+        import threading
+
+        self.path = path
+        self._pending: str | None = None
+        self._busy = False
+        self._wake = threading.Condition()
+        self._thread = threading.Thread(target=self._run, name="state-writer", daemon=True)
+        self._thread.start()
+
+    def submit(self, text: str) -> None:
+        """Write ``text`` soon (replacing any not yet written)."""
+        with self._wake:
+            self._pending = text
+            self._wake.notify()
+
+    def flush(self, timeout_s: float = 2.0) -> bool:
+        """Wait until everything submitted is on disk; False after ``timeout_s``."""
+        with self._wake:
+            return self._wake.wait_for(
+                lambda: self._pending is None and not self._busy, timeout=timeout_s
+            )
+
+    def _run(self) -> None:
+        while True:
+            with self._wake:
+                self._wake.wait_for(lambda: self._pending is not None)
+                text, self._pending, self._busy = self._pending, None, True
+            try:
+                write_atomically(self.path, text)
+            except OSError:
+                pass  # the next state tries again; a restart then resumes from an older one
+            finally:
+                with self._wake:
+                    self._busy = False
+                    self._wake.notify_all()
 
 
 def _pose_sample(sample: Any) -> tuple[float, float, float, float]:
