@@ -5,6 +5,7 @@
     python scripts/graph_parity.py --task pushing-dr --policy policies/pushing-event-dr
     python scripts/graph_parity.py --task transport --policy policies/transport-high
     python scripts/graph_parity.py --task pushing-6 --policy policies/pushing-event-6
+    python scripts/graph_parity.py --scenario peer_to_peer   # no server on the field path
 
 Runs the same seeded episodes through the graph and through ``et_core.evaluate``'s batched
 simulator and prints success rates, mean E and C, the largest per-episode |dE|, and whether the
@@ -14,8 +15,11 @@ cost the server charged equals the fields it returned in every episode (``et_gra
 from __future__ import annotations
 
 import argparse
+import json
+from dataclasses import asdict
 from pathlib import Path
 
+from et_agent.contract import SCENARIOS
 from et_core.config import SHIPPED_CONFIGS
 from et_graph.parity import measure
 
@@ -40,17 +44,41 @@ def main() -> int:
         help="run the robot side (agents, server) from the Python 3.12 robot profile "
         "(bash scripts/bootstrap_robot.sh), the exported numpy policy, no torch",
     )
+    parser.add_argument(
+        "--scenario",
+        default="client_server",
+        choices=SCENARIOS,
+        help="the graph's scenario (docs/graph.md): the server serves the fields, or each "
+        "agent serves its own robot's",
+    )
+    parser.add_argument(
+        "--pose-reliability",
+        default=None,
+        choices=("best_effort", "reliable"),
+        help="mocap QoS (default: the graph's, best_effort); reliable loses no sample",
+    )
+    parser.add_argument(
+        "--log-dir",
+        default=str(ROOT / "runs" / "parity" / "logs"),
+        help="the nodes' logs and the server's state file (one per run running side by side)",
+    )
+    parser.add_argument("--json", default=None, help="also write the per-episode numbers here")
     args = parser.parse_args()
     script = str(ROOT / "scripts" / "robot_env.sh") if args.robot_profile else None
     p = measure(
         args.policy,
         args.episodes,
         args.mocap_rate,
-        log_dir=str(ROOT / "runs" / "parity" / "logs"),
+        log_dir=args.log_dir,
         robot_env_script=script,
         task=args.task,
+        scenario=args.scenario,
+        pose_reliability=args.pose_reliability,
     )
+    if args.json:
+        Path(args.json).write_text(json.dumps(asdict(p), indent=1))
     where = "robot side on 3.12, numpy runtime" if args.robot_profile else "all on 3.11"
+    where += f", {args.scenario}"
     print(
         f"| {p.episodes} episodes | graph (lockstep, {args.mocap_rate:.0f} Hz mocap, {where}) "
         "| batched sim, float64 (et_core.evaluate) | batched sim, float32 (training) |"

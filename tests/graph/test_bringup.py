@@ -20,8 +20,9 @@ ET_GRAPH = Path(__file__).resolve().parents[2] / "ros_ws" / "src" / "et_graph"
     [
         GraphOptions(policy="policies/pushing-event", mode="realtime", record="/tmp/r.mcap"),
         GraphOptions(policy="policies/pushing-event", teams=2),
+        GraphOptions(policy="policies/pushing-event", teams=2, scenario="peer_to_peer"),
     ],
-    ids=["realtime-recorded", "lockstep-two-teams"],
+    ids=["realtime-recorded", "lockstep-two-teams", "peer-to-peer-two-teams"],
 )
 def test_every_planned_node_exists_and_every_parameter_is_declared_in_range(options):
     specs = bringup.node_specs(options, 3)

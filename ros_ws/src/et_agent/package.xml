@@ -13,6 +13,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>et_core</exec_depend>
+  <exec_depend>et_server</exec_depend>
   <exec_depend>et_ros</exec_depend>
   <exec_depend>et_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

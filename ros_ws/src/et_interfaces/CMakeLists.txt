@@ -14,6 +14,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/EpisodeResult.msg"
   "msg/PayloadBroadcast.msg"
   "msg/StepTick.msg"
+  "srv/PeerFields.srv"
   "srv/RequestFields.srv"
   "srv/ResetEpisode.srv"
   "srv/SetGoal.srv"

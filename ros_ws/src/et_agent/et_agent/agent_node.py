@@ -33,11 +33,13 @@ from rclpy.node import Node
 
 from et_agent.agent_logic import (
     AgentLogic,
+    Answer,
     BroadcastKind,
     PendingStep,
     StepCycle,
 )
 from et_agent.contract import DERIVED, AgentParameters, stamped_command
+from et_agent.peer_node import PeerLink
 from et_agent.safety_wiring import SafetyWiring
 from et_agent.stepping import StepDecider
 
@@ -83,6 +85,12 @@ class AgentNode(Node):
         self.safety = self.safety_io.layer if self.safety_io is not None else None
         self.step_pub = self.create_publisher(AgentStep, AGENT_STEPS, RELIABLE_PUBLISHED)
         self.client = self.create_client(RequestFields, request_service(self.robot_name))
+        # Peer-to-peer (et_agent.peer_node): no server on the field path.
+        self.peers = (
+            PeerLink(self, p, self.cycle.budget_s, self.finish)
+            if p.scenario == "peer_to_peer"
+            else None
+        )
         self.create_subscription(PayloadBroadcast, BROADCAST, self.on_broadcast, RELIABLE)
         self.last_broadcast_s: float | None = None
         self.last_step_msg: AgentStep | None = None
@@ -114,6 +122,8 @@ class AgentNode(Node):
         return self.steady.now().nanoseconds * 1e-9
 
     def on_broadcast(self, msg: PayloadBroadcast) -> None:
+        if self.peers is not None:
+            self.peers.on_broadcast(msg)  # the own fields of the step wait to be frozen
         kind = self.cycle.classify(msg.episode, msg.step)
         if kind is BroadcastKind.DECIDED:
             # Re-sent because the simulator still waits: our decision may have been lost (a
@@ -124,7 +134,7 @@ class AgentNode(Node):
         if kind is BroadcastKind.DECIDING:
             return  # the server re-sent the step we are deciding
         if self.cycle.pending is not None:
-            self.finish(answer=None)  # a new step arrived first: act on what we have
+            self.finish(answer=self.partial())  # a new step arrived first: act on what we have
         self.last_broadcast_s = self.now_s()
         if self.safety is not None:
             self.safety.on_broadcast(self.last_broadcast_s)
@@ -144,6 +154,8 @@ class AgentNode(Node):
     def send_pending_request(self) -> None:
         """Send the pending step's request once the field server is available (the check
         timer retries within the answer budget: right after start-up it may not be yet)."""
+        if self.peers is not None:
+            return self.peers.start(self.cycle.pending)
         if not self.client.service_is_ready():
             return
         pending = self.cycle.pending
@@ -161,22 +173,30 @@ class AgentNode(Node):
             return
         if self.cycle.overdue(self.now_s()):
             sent = pending.future is not None
+            missing = f" from {self.peers.missing()}" if self.peers is not None else ""
             self.get_logger().warning(
                 f"step {pending.step}: "
-                + ("no answer" if sent else "field server not available")
+                + (f"no answer{missing}" if sent else "field server not available")
                 + f" within {self.cycle.budget_s * 1e3:.0f} ms",
                 throttle_duration_sec=1.0,
             )
-            self.finish(answer=None)
+            self.finish(answer=self.partial())
         elif pending.future is None:
             self.send_pending_request()
+        elif self.peers is not None:
+            self.peers.send()  # peers whose service was not available yet
 
-    def finish(self, answer: RequestFields.Response | None) -> None:
+    def partial(self) -> Answer | None:
+        """What the pending step received so far: peer-to-peer, the answers in; else none."""
+        return self.peers.take() if self.peers is not None else None
+
+    def finish(self, answer: RequestFields.Response | Answer | None) -> None:
         pending = self.cycle.take()
         self.pending_timer.cancel()
-        if answer is not None and self.safety is not None:
+        peer_answer = isinstance(answer, Answer)  # peer-to-peer: merged by et_agent.peer_node
+        if answer is not None and not peer_answer and self.safety is not None:
             self.safety.on_answer(self.now_s())
-        decoded = self.decider.decode(answer)
+        decoded = answer if peer_answer else self.decider.decode(answer)
         if decoded.error is not None:
             self.get_logger().warning(f"step {pending.step}: request rejected: {decoded.error}")
         msg = pending.broadcast

@@ -11,6 +11,11 @@ from et_core.names import ESTOP, absolute
 COMMAND_KINDS = ("twist", "wrench")
 """``et_ros.commands.CODECS``' kinds (tests/graph/test_contracts.py keeps them equal)."""
 CMD_TYPES = ("", *(f"{kind}{suffix}" for kind in COMMAND_KINDS for suffix in ("", "_stamped")))
+SCENARIOS = ("client_server", "peer_to_peer")
+"""The graph's scenarios: ``client_server`` (the server serves every robot's fields; the
+default) and ``peer_to_peer`` (every agent serves its own robot's fields: et_agent.peer_node)."""
+POSE_RELIABILITY = ("best_effort", "reliable")
+"""``et_core.mocap.POSE_RELIABILITY_CHOICES`` (the server's)."""
 
 
 @dataclass(frozen=True)
@@ -91,6 +96,56 @@ class AgentParameters:
         absolute(ESTOP), "safety: the latched std_msgs/Bool e-stop topic (True = stop)"
     )
     latch_file: str = param("", "safety: the e-stop latch's file: a restarted agent starts stopped")
+    scenario: str = param(
+        "client_server",
+        "client_server (ask the server) or peer_to_peer (serve the own fields, ask the peers)",
+        choices=SCENARIOS,
+    )
+    robot_names: tuple = param(
+        ("",),
+        "peer-to-peer: the team's robots, in agent order (their peer services)",
+        derived="robot_<i> for each of the task's agents",
+    )
+    payload_name: str = param("payload", "peer-to-peer: the payload's mocap body name")
+    mocap_prefix: str = param(
+        "/vrpn_mocap", "peer-to-peer: mocap topics are <mocap_prefix>/<body>/pose"
+    )
+    origin_y_m: float = param(
+        0.0,
+        "peer-to-peer: this team's origin in a shared world (its mocap y is shifted by it)",
+        unit="m",
+        low=-1e3,
+        high=1e3,
+    )
+    velocity_window: int = param(
+        2, "peer-to-peer: mocap samples in the velocity estimate", low=2, high=1000
+    )
+    pose_reliability: str = param(
+        "best_effort", "peer-to-peer: mocap pose QoS", choices=POSE_RELIABILITY
+    )
+    pose_queue_depth: int = param(100, "peer-to-peer: pose subscription depth", low=1, high=100000)
+    snapshot_timeout_s: float = param(
+        0.5,
+        "peer-to-peer: freeze the own fields after this long even without every sample",
+        unit="s",
+        low=0.001,
+        high=60.0,
+    )
+    stale_pose_after_s: float = param(
+        0.5,
+        "peer-to-peer: the own robot's pose older than this is not delivered",
+        unit="s",
+        low=0.001,
+        high=60.0,
+    )
+    peer_defer_s: float = param(
+        1.0,
+        "peer-to-peer: a request for a step not frozen yet waits this long, then is refused",
+        unit="s",
+        low=0.001,
+        high=60.0,
+        derived="request_budget_s",
+    )
 
 
 def _cmd_topic(v: dict) -> str:
@@ -105,9 +160,18 @@ DERIVED = {
     "robot_name": lambda v: f"robot_{v['agent_index']}",
     "cmd_topic": _cmd_topic,
     "mocap_pose_topic": lambda v: f"/vrpn_mocap/{v['robot_name']}/pose",
+    "robot_names": lambda v: _robot_names(v["task"]),
+    "peer_defer_s": lambda v: v["request_budget_s"],
 }
 """How the node computes its derived defaults (``et_ros.params.declare``) from the parameters
 declared before them."""
+
+
+def _robot_names(task: str) -> tuple:
+    """``robot_names``' default: ``robot_<i>`` for each of the task's agents."""
+    from et_core.config import load_task_config  # only when a node starts
+
+    return tuple(f"robot_{i}" for i in range(load_task_config(task).num_agents))
 
 
 def stamped_command(cmd_type: str, kind: str, task: str) -> bool:

@@ -151,15 +151,19 @@ class PoseTrack:
         self._samples.clear()
         self._rejected.clear()
 
-    def estimate(self) -> tuple[np.ndarray, float, np.ndarray, float]:
-        """``(xy (2,), yaw, velocity (2,), yaw_rate)`` at the newest sample.
+    def estimate(self, until_s: float | None = None) -> tuple[np.ndarray, float, np.ndarray, float]:
+        """``(xy (2,), yaw, velocity (2,), yaw_rate)`` at the newest sample (``until_s``: the
+        newest stamped at or before it, with 0.5 us of slack; samples kept: ``history``).
 
         With a single sample the velocities are zero.
         """
-        if not self._samples:
-            raise ValueError("no pose received yet")
-        _t, x, y, yaw = self._samples[-1]
-        recent = np.asarray(list(self._samples)[-self.window :])
+        samples = list(self._samples)
+        if until_s is not None:
+            samples = [s for s in samples if s[0] <= until_s + 5e-7]
+        if not samples:
+            raise ValueError("no pose received yet" if not self._samples else "no pose so early")
+        _t, x, y, yaw = samples[-1]
+        recent = np.asarray(samples[-self.window :])
         if len(recent) < 2:
             return np.array([x, y]), yaw, np.zeros(2), 0.0
         dt = recent[:, 0] - recent[:, 0].mean()

@@ -15,6 +15,18 @@ def request_service(robot_name: str) -> str:
     return f"et/request_fields/{robot_name}"
 
 
+def peer_fields_service(robot_name: str) -> str:
+    """Peer-to-peer scenario: the service on which the agent commanding ``robot_name`` serves
+    that robot's own fields (``PeerFields``) to the other agents. Relative."""
+    return f"et/peer_fields/{robot_name}"
+
+
+def peer_cost_topic(robot_name: str) -> str:
+    """Peer-to-peer scenario: the ledger (``CommCost``) of what the agent commanding
+    ``robot_name`` returned this episode (its own answers and its self-requests). Relative."""
+    return f"et/peer_cost/{robot_name}"
+
+
 def agent_node_name(robot_name: str) -> str:
     """The agent node that commands ``robot_name`` (unique per robot); its e-stop reset is
     ``/<this>/reset_estop``."""

@@ -93,6 +93,9 @@ def node_specs(options, num_agents: int, control_period_s: float = 0.25) -> list
     per robot. ``num_agents`` is the task's N, ``control_period_s`` its control period."""
     o = options
     policy = str(Path(o.policy).resolve()) if o.policy else ""
+    peer_to_peer = getattr(o, "scenario", "client_server") == "peer_to_peer"
+    if peer_to_peer and o.agents_per_process > 1:
+        raise ValueError("the peer-to-peer scenario runs one agent per process")
     specs = [
         NodeSpec(
             "sim",
@@ -135,6 +138,8 @@ def node_specs(options, num_agents: int, control_period_s: float = 0.25) -> list
             # best-effort samples that may never come, froze steps early with older poses on a
             # loaded CI machine.)
             parameters["snapshot_timeout_s"] = o.lockstep_timeout_s / 2
+        if peer_to_peer:
+            parameters["serve_fields"] = False  # a broadcaster only (et_server.broadcaster)
         specs.append(NodeSpec(name, "et_server", "server_node", "et_server", ns, parameters))
     if o.record:
         specs.append(
@@ -175,11 +180,32 @@ def node_specs(options, num_agents: int, control_period_s: float = 0.25) -> list
                         # times its budget on the steady clock, so sim time would only cost it
                         # a /clock callback per mocap sample (120/s), CPU a flooded 2-core
                         # machine does not have.
-                    },
+                    }
+                    | (
+                        peer_parameters(o, num_agents, team, specs[1 + team])
+                        if peer_to_peer
+                        else {}
+                    ),
                     rename=True,
                 )
             )
     return specs
+
+
+def peer_parameters(options, num_agents: int, team: int, server: NodeSpec) -> dict[str, Any]:
+    """An agent's peer-to-peer parameters (et_agent.peer_node): the team's robots, its
+    payload and origin, and the mocap QoS and freeze timeout its team's server uses."""
+    o = options
+    p = {
+        "scenario": "peer_to_peer",
+        "robot_names": team_robots(num_agents, team),
+        "payload_name": server.parameters.get("payload_name", "payload"),
+        "origin_y_m": float(server.parameters.get("origin_y_m", 0.0)),
+        "pose_reliability": o.pose_reliability,
+    }
+    if "snapshot_timeout_s" in server.parameters:
+        p["snapshot_timeout_s"] = server.parameters["snapshot_timeout_s"]
+    return p
 
 
 def parameter_arg(name: str, value: Any) -> str:

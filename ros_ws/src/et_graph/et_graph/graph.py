@@ -20,6 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from et_agent.contract import SCENARIOS
 from et_core.contract import default
 from et_core.mocap import POSE_RELIABILITY_CHOICES
 from et_core.names import (
@@ -35,6 +36,7 @@ from et_core.names import (
     TICK,
     absolute,
     in_namespace,
+    peer_cost_topic,
 )
 from et_ros.main import WATCHDOG_MARK
 from et_sim.contract import MODES, SimParameters
@@ -154,6 +156,10 @@ class GraphOptions:
     )
     """Mocap pose QoS, simulator and servers alike: ``best_effort`` (what vrpn_mocap offers;
     samples may be dropped under load) or ``reliable`` (none lost: lockstep = offline exactly)."""
+    scenario: str = field(default=SCENARIOS[0], metadata={"choices": SCENARIOS})
+    """client_server: the server serves every robot's fields (the paper's demo); peer_to_peer:
+    each agent serves its own robot's fields on its own service, the server only broadcasts b
+    and keeps the clock (docs/graph.md, "Peer-to-peer")."""
     extra_sim_params: list[str] = field(default_factory=list)
     """More ``-p name:=value`` arguments for the simulator node (tests)."""
 
@@ -302,6 +308,8 @@ class Graph:
         # Keyed by (team, episode).
         self.results: dict[tuple[int, int], object] = {}
         self.costs: dict[tuple[int, int], int] = {}
+        self.peer_costs: dict[tuple[int, int], dict[int, int]] = {}
+        """Peer-to-peer: (team, episode) -> peer -> the peer's episode ledger."""
         self.fields: dict[tuple[int, int], int] = {}
         self.last_tick = (-1, -1)
         self.last_broadcast_s = [0.0] * self.options.teams
@@ -332,6 +340,15 @@ class Graph:
                 lambda m, t=team: self._on_event(t, m),
                 reliable,
             )
+            if self.options.scenario == "peer_to_peer":
+                # No server ledger: C is the sum of what every peer returned (eq. 10).
+                for j, robot in enumerate(team_robots(self.num_agents, team)):
+                    self.node.create_subscription(
+                        CommCost,
+                        in_namespace(ns, peer_cost_topic(robot)),
+                        lambda m, t=team, peer=j: self._on_peer_cost(t, peer, m),
+                        reliable,
+                    )
             self.server_resets.append(
                 self.node.create_client(ResetEpisode, in_namespace(ns, SERVER_RESET))
             )
@@ -347,6 +364,12 @@ class Graph:
     def _on_cost(self, team: int, msg) -> None:
         key = (team, msg.episode)
         self.costs[key] = max(self.costs.get(key, 0), msg.episode_cost)
+
+    def _on_peer_cost(self, team: int, peer: int, msg) -> None:
+        key = (team, msg.episode)
+        ledgers = self.peer_costs.setdefault(key, {})
+        ledgers[peer] = max(ledgers.get(peer, 0), msg.episode_cost)
+        self.costs[key] = sum(ledgers.values())
 
     def _on_event(self, team: int, msg) -> None:
         if msg.accepted:

@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import torch
 from et_core.config import load_task_config
@@ -34,6 +34,15 @@ class Parity:
     """Share of episodes that succeed (or fail) as offline (float64)."""
     offline32_success: float
     offline32_mean_e: float
+    scenario: str = "client_server"
+    graph_e: list[float] = field(default_factory=list)
+    """Per episode, the graph's E (seed order)."""
+    graph_c: list[int] = field(default_factory=list)
+    offline_e: list[float] = field(default_factory=list)
+    """Per episode, the float64 offline E."""
+    offline_c: list[int] = field(default_factory=list)
+    missed_steps: int = 0
+    """Agent steps with a missed field (lost or late answers) over every episode."""
 
 
 def measure(
@@ -44,9 +53,13 @@ def measure(
     log_dir: str = "runs/parity/logs",
     robot_env_script: str | None = None,
     task: str = "pushing",
+    scenario: str = "client_server",
+    pose_reliability: str | None = None,
 ) -> Parity:
     """Run ``episodes`` seeded episodes of ``policy_dir`` on ``task`` through the lockstep graph
-    and the batched simulator; ``robot_env_script`` runs the robot side in that environment.
+    and the batched simulator; ``robot_env_script`` runs the robot side in that environment;
+    ``scenario``: the graph's (``GraphOptions.scenario``); ``pose_reliability``: the mocap QoS
+    (None: ``GraphOptions``' default).
     Offline, the task runs the setting the graph simulates (:func:`et_core.tasks.graph_setting`:
     pushing-dr, what its world draws from the seeds)."""
     seeds = [seed_base + k for k in range(episodes)]
@@ -66,6 +79,8 @@ def measure(
             mocap_rate_hz=mocap_rate,
             log_dir=log_dir,
             robot_env_script=robot_env_script,
+            scenario=scenario,
+            **({} if pose_reliability is None else {"pose_reliability": pose_reliability}),
         )
     )
     reports = []
@@ -95,4 +110,9 @@ def measure(
         .item(),
         offline32_success=offline32.success.float().mean().item(),
         offline32_mean_e=offline32.performance.double().mean().item(),
+        scenario=scenario,
+        graph_e=e_graph.tolist(),
+        graph_c=c_graph.tolist(),
+        offline_e=offline.performance.double().tolist(),
+        offline_c=offline.comm_cost.tolist(),
     )

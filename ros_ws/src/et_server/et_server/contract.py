@@ -90,6 +90,10 @@ class ServerParameters:
         high=60.0,
     )
     """One value with the simulator's (``et_core.shared_defaults.RESEND_AFTER_S`` says why)."""
+    serve_fields: bool = param(
+        True,
+        "client-server: serve the agents' field requests; false: peer-to-peer, broadcast b only",
+    )
 
 
 @dataclass(frozen=True)
