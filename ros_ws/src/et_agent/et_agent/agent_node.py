@@ -1,12 +1,11 @@
 """Agent node: one robot's event-triggered policy.
 
-On each ``/et/broadcast`` (step k) it asks its own ``/et/request_fields/<robot>`` for the agents
-and fields its previous communication inputs selected (an async call; what is not answered
-within ``request_budget_s`` counts as not received), builds ``O_i`` exactly as the batched simulator
-does, runs its actor, publishes its command (the task's kind: pushing ``geometry_msgs/Twist`` on
-``/<robot>/cmd_vel``, transport ``geometry_msgs/Wrench`` on ``/<robot>/cmd_wrench``) and
-``/et/agent_steps``, and keeps ``c_i, d_i`` for step k+1. It publishes zero when the broadcast
-goes stale and on shutdown.
+On each ``/et/broadcast`` (step k) it asks its own ``/et/request_fields/<robot>`` (peer-to-peer:
+its peers, ``et_agent.peer_node``) for the agents and fields its previous communication inputs
+selected (async; what is not answered within ``request_budget_s`` is not received), builds
+``O_i`` as the batched simulator does, runs its actor, publishes its command (the task's kind:
+pushing ``Twist`` on ``/<robot>/cmd_vel``, transport ``Wrench`` on ``/<robot>/cmd_wrench``) and
+``/et/agent_steps``, and keeps ``c_i, d_i`` for step k+1; zero when the broadcast goes stale.
 """
 
 from __future__ import annotations
@@ -18,7 +17,7 @@ import numpy as np
 import rclpy
 from et_core.config import load_task_config
 from et_core.layout import PolicyError
-from et_core.names import AGENT_STEPS, BROADCAST, agent_node_name, request_service
+from et_core.names import AGENT_STEPS, BROADCAST, agent_node_name
 from et_core.runtime import load_runtime
 from et_core.tasks import command_spec
 from et_interfaces.msg import AgentStep, PayloadBroadcast
@@ -33,13 +32,12 @@ from rclpy.node import Node
 
 from et_agent.agent_logic import (
     AgentLogic,
-    Answer,
     BroadcastKind,
     PendingStep,
     StepCycle,
 )
 from et_agent.contract import DERIVED, AgentParameters, stamped_command
-from et_agent.peer_node import PeerLink
+from et_agent.peer_node import field_client
 from et_agent.safety_wiring import SafetyWiring
 from et_agent.stepping import StepDecider
 
@@ -84,13 +82,7 @@ class AgentNode(Node):
         )
         self.safety = self.safety_io.layer if self.safety_io is not None else None
         self.step_pub = self.create_publisher(AgentStep, AGENT_STEPS, RELIABLE_PUBLISHED)
-        self.client = self.create_client(RequestFields, request_service(self.robot_name))
-        # Peer-to-peer (et_agent.peer_node): no server on the field path.
-        self.peers = (
-            PeerLink(self, p, self.cycle.budget_s, self.finish)
-            if p.scenario == "peer_to_peer"
-            else None
-        )
+        self.client = field_client(self, p, self.cycle.budget_s)  # the server's, or the peers
         self.create_subscription(PayloadBroadcast, BROADCAST, self.on_broadcast, RELIABLE)
         self.last_broadcast_s: float | None = None
         self.last_step_msg: AgentStep | None = None
@@ -122,8 +114,6 @@ class AgentNode(Node):
         return self.steady.now().nanoseconds * 1e-9
 
     def on_broadcast(self, msg: PayloadBroadcast) -> None:
-        if self.peers is not None:
-            self.peers.on_broadcast(msg)  # the own fields of the step wait to be frozen
         kind = self.cycle.classify(msg.episode, msg.step)
         if kind is BroadcastKind.DECIDED:
             # Re-sent because the simulator still waits: our decision may have been lost (a
@@ -134,7 +124,7 @@ class AgentNode(Node):
         if kind is BroadcastKind.DECIDING:
             return  # the server re-sent the step we are deciding
         if self.cycle.pending is not None:
-            self.finish(answer=self.partial())  # a new step arrived first: act on what we have
+            self.finish(answer=None)  # a new step arrived first: act on what we have
         self.last_broadcast_s = self.now_s()
         if self.safety is not None:
             self.safety.on_broadcast(self.last_broadcast_s)
@@ -154,8 +144,6 @@ class AgentNode(Node):
     def send_pending_request(self) -> None:
         """Send the pending step's request once the field server is available (the check
         timer retries within the answer budget: right after start-up it may not be yet)."""
-        if self.peers is not None:
-            return self.peers.start(self.cycle.pending)
         if not self.client.service_is_ready():
             return
         pending = self.cycle.pending
@@ -173,30 +161,22 @@ class AgentNode(Node):
             return
         if self.cycle.overdue(self.now_s()):
             sent = pending.future is not None
-            missing = f" from {self.peers.missing()}" if self.peers is not None else ""
             self.get_logger().warning(
                 f"step {pending.step}: "
-                + (f"no answer{missing}" if sent else "field server not available")
+                + ("no answer" if sent else "field server not available")
                 + f" within {self.cycle.budget_s * 1e3:.0f} ms",
                 throttle_duration_sec=1.0,
             )
-            self.finish(answer=self.partial())
+            self.finish(answer=None)
         elif pending.future is None:
             self.send_pending_request()
-        elif self.peers is not None:
-            self.peers.send()  # peers whose service was not available yet
 
-    def partial(self) -> Answer | None:
-        """What the pending step received so far: peer-to-peer, the answers in; else none."""
-        return self.peers.take() if self.peers is not None else None
-
-    def finish(self, answer: RequestFields.Response | Answer | None) -> None:
+    def finish(self, answer: RequestFields.Response | None) -> None:
         pending = self.cycle.take()
         self.pending_timer.cancel()
-        peer_answer = isinstance(answer, Answer)  # peer-to-peer: merged by et_agent.peer_node
-        if answer is not None and not peer_answer and self.safety is not None:
+        if answer is not None and self.safety is not None:
             self.safety.on_answer(self.now_s())
-        decoded = answer if peer_answer else self.decider.decode(answer)
+        decoded = self.decider.decode(answer)
         if decoded.error is not None:
             self.get_logger().warning(f"step {pending.step}: request rejected: {decoded.error}")
         msg = pending.broadcast

@@ -139,12 +139,12 @@ class AgentParameters:
         high=60.0,
     )
     peer_defer_s: float = param(
-        1.0,
-        "peer-to-peer: a request for a step not frozen yet waits this long, then is refused",
+        0.0,
+        "peer-to-peer: a request for a step not frozen yet waits this long, then is refused "
+        "(0: the answer budget)",
         unit="s",
-        low=0.001,
+        low=0.0,
         high=60.0,
-        derived="request_budget_s",
     )
 
 
@@ -161,7 +161,6 @@ DERIVED = {
     "cmd_topic": _cmd_topic,
     "mocap_pose_topic": lambda v: f"/vrpn_mocap/{v['robot_name']}/pose",
     "robot_names": lambda v: _robot_names(v["task"]),
-    "peer_defer_s": lambda v: v["request_budget_s"],
 }
 """How the node computes its derived defaults (``et_ros.params.declare``) from the parameters
 declared before them."""

@@ -17,25 +17,28 @@ An agent node started with ``scenario:=peer_to_peer`` builds one :class:`PeerLin
   ``CommCost`` on ``et/peer_cost/<robot>`` with the peer's episode ledger;
 - asks, for step k, every selected peer j != i at once (``call_async``) and collects the
   answers; its own fields come from its own snapshot (a self-request, ``w_ii = 1``, is charged
-  and published as an event without a network hop); the merged answer goes to the node's
-  ``finish`` when complete, and what is missing when the budget runs out counts as -1.
+  and published as an event without a network hop). To the agent node it is its field client
+  (:func:`field_client`): ``call_async`` returns a future that completes with the merged
+  :class:`et_agent.agent_logic.Answer` once every answer is in and its own fields are frozen,
+  or with what came back (the rest -1) just before the answer budget runs out
+  (``BUDGET_MARGIN_S``), so the node's own overdue check does not drop what arrived.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 import numpy as np
 from et_core.mocap import yaw_from_quaternion
-from et_core.names import COMM_EVENTS, peer_cost_topic, peer_fields_service
+from et_core.names import COMM_EVENTS, peer_cost_topic, peer_fields_service, request_service
 from et_core.tasks import command_spec
 from et_interfaces.msg import CommCost, CommEvent, PayloadBroadcast
-from et_interfaces.srv import PeerFields
+from et_interfaces.srv import PeerFields, RequestFields
 from et_ros.commands import codec
 from et_ros.qos import RELIABLE, RELIABLE_PUBLISHED
 from geometry_msgs.msg import PoseStamped
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.task import Future
 
 from et_agent.agent_logic import Answer, PendingStep
 from et_agent.peer_logic import (
@@ -48,6 +51,10 @@ from et_agent.peer_logic import (
     PeerCollection,
     PeerServer,
 )
+
+BUDGET_MARGIN_S = 0.01
+"""The merged answer is handed over this long (at most a tenth of the budget) before the
+node's answer budget runs out [s]."""
 
 PEER_REQUEST_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 """As the server's request QoS: a burst is answered (or refused), not dropped by DDS."""
@@ -67,11 +74,12 @@ def stamp_seconds(stamp) -> float:
 class PeerLink:
     """Agent ``node.index``'s peer-to-peer side: its own fields served, its peers asked."""
 
-    def __init__(self, node, p, budget_s: float, finish: Callable[[Answer], None]) -> None:
+    def __init__(self, node, p, budget_s: float) -> None:
         """``node``: the agent node (``index``, ``config``, ``robot_name``, ``steady``);
-        ``p``: its parameters (``et_agent.contract.AgentParameters``); ``finish``: decides the
-        pending step on an answer."""
-        self.node, self.finish = node, finish
+        ``p``: its parameters (``et_agent.contract.AgentParameters``); ``budget_s``: its
+        answer budget."""
+        self.node = node
+        self.hand_over_s = budget_s - min(BUDGET_MARGIN_S, budget_s / 10)
         config, self.index = node.config, node.index
         n = config.num_agents
         self.robots = list(p.robot_names)
@@ -99,7 +107,7 @@ class PeerLink:
             timeout_s=p.snapshot_timeout_s,
         )
         self.layout = self.own.layout
-        self.server = PeerServer(self.index, n, self.layout, defer_s=p.peer_defer_s)
+        self.server = PeerServer(self.index, n, self.layout, defer_s=p.peer_defer_s or budget_s)
         pose_qos = QoSProfile(
             depth=p.pose_queue_depth,
             reliability=policies[reliability],
@@ -139,6 +147,10 @@ class PeerLink:
             CommCost, peer_cost_topic(node.robot_name), RELIABLE_PUBLISHED
         )
         self.collection: PeerCollection | None = None
+        self.future: Future | None = None
+        """The agent node's future for the collection's merged answer."""
+        self.deadline_s = 0.0
+        self.request_poll = node.create_timer(0.005, self.poll, clock=node.steady, autostart=False)
         self.freeze_poll = node.create_timer(
             0.01, self.try_freeze, clock=node.steady, autostart=False
         )
@@ -288,12 +300,42 @@ class PeerLink:
             self.cost_pub.publish(cost)
 
     # ---- requesting -----------------------------------------------------------------------
+    def service_is_ready(self) -> bool:
+        """As a field client: always (each peer's service is tried within the budget)."""
+        return True
+
+    def call_async(self, request) -> Future:
+        """As a field client: ask the selected peers for the agent node's pending step (its
+        broadcast arms the own fields' freeze); the future completes with an ``Answer``."""
+        pending: PendingStep = self.node.cycle.pending
+        self.on_broadcast(pending.broadcast)
+        self.future = Future()
+        self.deadline_s = self.now_s() + self.hand_over_s
+        self.request_poll.reset()
+        self.start(pending)
+        return self.future
+
+    def poll(self) -> None:
+        """Retry peers not available yet; hand over what came back at the deadline."""
+        if self.collection is None:
+            self.request_poll.cancel()
+        elif self.now_s() >= self.deadline_s:
+            self.hand_over()
+        else:
+            self.send()
+
+    def hand_over(self) -> None:
+        future, self.future = self.future, None
+        self.request_poll.cancel()
+        answer = self.take()
+        if future is not None:
+            future.set_result(answer)
+
     def start(self, pending: PendingStep) -> None:
         """Ask the selected peers for step ``pending`` (the node's pending step)."""
         self.collection = PeerCollection(
             self.index, pending.episode, pending.step, pending.agent_mask, pending.field_mask
         )
-        pending.future = self.collection  # the request is out (the node's "sent" test)
         snap = self.own.snapshot
         if snap is not None and snap.key == (pending.episode, pending.step):
             self.own_step_frozen(snap)
@@ -354,7 +396,7 @@ class PeerLink:
     def maybe_done(self) -> None:
         c = self.collection
         if c is not None and c.complete():
-            self.finish(self.take())
+            self.hand_over()
 
     def take(self) -> Answer:
         """What the pending step received (missing answers: -1); ends its collection."""
@@ -364,12 +406,10 @@ class PeerLink:
             return Answer.none(n, layout.num_dims, layout.num_fields)
         return c.merge(self.node.config.num_agents, self.layout)
 
-    def missing(self) -> str:
-        """What the pending step still waits for (for the node's budget warning)."""
-        c = self.collection
-        if c is None:
-            return ""
-        parts = [f"agent {j}" for j in c.targets if j not in c.answers]
-        if not c.own_done:
-            parts.append("own fields")
-        return ", ".join(parts)
+
+def field_client(node, p, budget_s: float):
+    """The agent node's field client: the server's request service (client-server), or a
+    :class:`PeerLink` (``scenario:=peer_to_peer``), which answers the same calls."""
+    if p.scenario == "peer_to_peer":
+        return PeerLink(node, p, budget_s)
+    return node.create_client(RequestFields, request_service(node.robot_name))

@@ -25,6 +25,8 @@ class StepDecider:
         ``own_values``, ``error``), None if none came within the budget."""
         if answer is None:
             return Answer.none(*self.shape)
+        if isinstance(answer, Answer):
+            return answer  # peer-to-peer: merged from the peers' answers (et_agent.peer_node)
         return Answer.decode(
             answer.accepted,
             answer.values,

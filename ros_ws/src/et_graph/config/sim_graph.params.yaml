@@ -73,6 +73,8 @@ et_server:
     applied_input_type: "stamped"
     # re-send the broadcast to agents that have not asked yet after this long [s]; in [0.001, 60]
     resend_after_s: 0.2
+    # client-server: serve the agents' field requests; false: peer-to-peer, broadcast b only
+    serve_fields: true
     use_sim_time: true
 et_recorder:
   ros__parameters:

@@ -14,6 +14,16 @@ from et_core.names import AGENT_STEPS
 from et_interfaces.msg import AgentStep
 from et_ros.qos import RELIABLE
 
+from et_server.requests import create_request_services
+
+
+def field_services(node, serve_fields: bool, callback) -> list:
+    """The server's field request services (client-server), or none, following the agents'
+    decisions instead (``serve_fields:=false``: peer-to-peer)."""
+    if serve_fields:
+        return create_request_services(node, node.robot_names, callback)
+    return follow_decisions(node)
+
 
 def follow_decisions(node) -> list:
     """Count an agent's decision of step k as its request of step k (``node``: the server);

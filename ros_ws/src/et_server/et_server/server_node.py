@@ -33,13 +33,13 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from et_server.broadcaster import follow_decisions
+from et_server.broadcaster import field_services
 from et_server.contract import ServerParameters
 from et_server.cycle import RESEND_POLL_S, FreezeCycle, stamp_seconds
 from et_server.diagnostics import Diagnostics
 from et_server.episodes import EpisodeKeeper
 from et_server.messages import broadcast_msg, diagnostic_array, pose_qos, pose_sample
-from et_server.requests import RequestDesk, create_request_services, drain
+from et_server.requests import RequestDesk, drain
 from et_server.server_logic import ObservationServer
 
 
@@ -99,12 +99,7 @@ class ServerNode(Node):
         self.create_subscription(StepTick, TICK, self.on_tick, RELIABLE)
         self.broadcast_pub = self.create_publisher(PayloadBroadcast, BROADCAST, RELIABLE_PUBLISHED)
         self.desk = RequestDesk(self, self.logic, self.diagnostics, self.episodes.save)
-        # Peer-to-peer (serve_fields:=false): a broadcaster of b only (et_server.broadcaster).
-        self.request_services = (
-            create_request_services(self, self.robot_names, self.on_request_service)
-            if p.serve_fields
-            else follow_decisions(self)
-        )
+        self.request_services = field_services(self, p.serve_fields, self.on_request_service)
         self.create_service(ResetEpisode, SERVER_RESET, self.on_reset)
         self.create_service(SetGoal, SERVER_SET_GOAL, self.on_set_goal)
         # Polls for the snapshot timeout only while a step waits to be frozen (a pose or an
