@@ -309,11 +309,11 @@ class PeerLink:
         broadcast arms the own fields' freeze); the future completes with an ``Answer``."""
         pending: PendingStep = self.node.cycle.pending
         self.on_broadcast(pending.broadcast)
-        self.future = Future()
+        future = self.future = Future()
         self.deadline_s = self.now_s() + self.hand_over_s
         self.request_poll.reset()
-        self.start(pending)
-        return self.future
+        self.start(pending)  # may complete the future at once (nothing to ask, own fields in)
+        return future
 
     def poll(self) -> None:
         """Retry peers not available yet; hand over what came back at the deadline."""
