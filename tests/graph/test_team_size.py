@@ -1,5 +1,5 @@
 """Any team size (issue 30 item 3): the graph runs the team its config names. Six robots
-(pushing-6) in lockstep play the batched simulator's float64 episode."""
+(pushing-6) in lockstep play the batched simulator's float64 episode, in both scenarios."""
 
 from __future__ import annotations
 
@@ -17,7 +17,8 @@ SEED = EVAL_SEED_BASE + 5
 TASK = "pushing-6"
 
 
-def test_six_robot_lockstep_episode_equals_offline(tmp_path, tiny_pushing6_policy):
+@pytest.mark.parametrize("scenario", ["client_server", "peer_to_peer"])
+def test_six_robot_lockstep_episode_equals_offline(tmp_path, tiny_pushing6_policy, scenario):
     config = load_task_config(TASK)
     n, steps = config.robots.count, config.timing.episode_steps
     assert n == 6
@@ -28,6 +29,7 @@ def test_six_robot_lockstep_episode_equals_offline(tmp_path, tiny_pushing6_polic
         log_dir=str(tmp_path / "logs"),
         mocap_rate_hz=40.0,
         pose_reliability="reliable",  # none lost: lockstep = offline exactly
+        scenario=scenario,
     )
     graph = Graph(options)
     graph.start()
@@ -54,7 +56,8 @@ def test_six_robot_lockstep_episode_equals_offline(tmp_path, tiny_pushing6_polic
         (k, i) for k in range(steps) for i in range(n)
     ]
     counts = read_recording(options.record)["counts"]
-    assert counts["/et/comm_events"] == n * steps
+    if scenario == "client_server":  # every agent asks the server every step
+        assert counts["/et/comm_events"] == n * steps
     for robot in range(n):
         assert counts[f"/robot_{robot}/cmd_vel"] >= steps
         assert counts[f"/vrpn_mocap/robot_{robot}/pose"] >= steps * 10 + 1  # 40 Hz, 37.5 s
